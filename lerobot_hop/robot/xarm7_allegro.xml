@@ -4,11 +4,12 @@
   Kinematics (link offsets, joint axes, ranges) follow the UFACTORY xArm7 and Wonik Allegro V3
   numbers (as in MuJoCo Menagerie). Geometry is primitive (capsules, boxes) so the model needs no
   mesh download; it doubles as visual and collision geometry. Arm inertials are the
-  manufacturer's; hand links take their inertia from their geoms (density 800 kg/m^3, ~1.1 kg hand).
+  manufacturer's; hand links take their inertia from their geoms (density 1300 kg/m^3: a 1.05 kg hand, as the real one).
 
   Actuators: 23 position servos in the project's joint order
     arm joint1..joint7, index ffj0..3, middle mfj0..3, ring rfj0..3, thumb thj0..3.
-    arm  kp 1500/1500/1000/1000/1000/800/800, kv = kp/10, torque limits 50/50/30/30/30/20/20 N m
+    arm  kp 1500/1500/1000/1000/1000/800/800, kv = kp/10, torque limits 50/50/30/30/30/20/20 N m,
+         armature 0.1 kg m^2 (reflected drive inertia; without it the torque-limited servos chatter)
     hand kp 10, joint damping 1 (+ 0.05 N m s kv), torque limit 0.7 N m, armature 1e-3 kg m^2
   All robot bodies carry gravcomp="1": the xArm and Allegro controllers compensate gravity, so the
   servos only track targets.
@@ -21,7 +22,7 @@
 -->
 <mujoco model="xarm7_allegro_right">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.002" integrator="implicitfast"/>
+  <option timestep="0.0025" integrator="implicitfast"/>
 
   <default>
     <default class="robot">
@@ -29,7 +30,7 @@
             rgba="0.92 0.92 0.92 1" group="0"/>
       <site group="4" size="0.004" rgba="1 0.2 0.2 1"/>
       <default class="arm">
-        <joint axis="0 0 1" range="-6.28319 6.28319" frictionloss="1"/>
+        <joint axis="0 0 1" range="-6.28319 6.28319" frictionloss="1" armature="0.1"/>
         <geom mass="0"/>
         <default class="arm_l">
           <joint damping="10"/>
@@ -46,7 +47,7 @@
       </default>
       <default class="hand">
         <joint axis="0 1 0" damping="1" armature="0.001"/>
-        <geom density="800" rgba="0.2 0.2 0.2 1"/>
+        <geom density="1300" rgba="0.2 0.2 0.2 1"/>
         <position kp="10" kv="0.05" forcerange="-0.7 0.7"/>
         <default class="tip">
           <geom type="capsule" rgba="0.95 0.95 0.95 1"/>

@@ -1,0 +1,58 @@
+"""The xArm7 + right Allegro hand: MJCF, joint order, keypoints, kinematics, scenes."""
+
+from lerobot_hop.robot.keypoints import FINGERTIPS, HUMAN_TO_ROBOT, ROBOT_KEYPOINTS, site_name
+from lerobot_hop.robot.kinematics import RobotKinematics
+from lerobot_hop.robot.model import (
+    ARM_JOINTS,
+    CONTROL_DT,
+    CONTROL_FPS,
+    HAND_JOINTS,
+    JOINT_NAMES,
+    NUM_JOINTS,
+    ROBOT_TYPE,
+    ROBOT_XML,
+    actuator_indices,
+    control_substeps,
+    home_qpos,
+    joint_dof_indices,
+    joint_limits,
+    joint_qpos_indices,
+    load_mujoco_model,
+    load_pinocchio_model,
+    robot_body_ids,
+    robot_geom_ids,
+    robot_spec,
+)
+from lerobot_hop.robot.scene import Box, SceneConfig, load_scene_model, scene_geom_ids, scene_spec
+
+__all__ = [
+    "ARM_JOINTS",
+    "CONTROL_DT",
+    "CONTROL_FPS",
+    "FINGERTIPS",
+    "HAND_JOINTS",
+    "HUMAN_TO_ROBOT",
+    "JOINT_NAMES",
+    "NUM_JOINTS",
+    "ROBOT_KEYPOINTS",
+    "ROBOT_TYPE",
+    "ROBOT_XML",
+    "Box",
+    "RobotKinematics",
+    "SceneConfig",
+    "actuator_indices",
+    "control_substeps",
+    "home_qpos",
+    "joint_dof_indices",
+    "joint_limits",
+    "joint_qpos_indices",
+    "load_mujoco_model",
+    "load_pinocchio_model",
+    "load_scene_model",
+    "robot_body_ids",
+    "robot_geom_ids",
+    "robot_spec",
+    "scene_geom_ids",
+    "scene_spec",
+    "site_name",
+]
