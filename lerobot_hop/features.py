@@ -1,0 +1,54 @@
+"""The data contract shared by the retargeting export, the task demos, the envs and the policy.
+
+Every LeRobotDataset this project writes has these features, so a prior pretrained on retargeted
+human clips finetunes on task demos without any remapping, and the envs' observations arrive in
+`lerobot-eval` under the same keys.
+"""
+
+from __future__ import annotations
+
+from lerobot_hop.robot.model import CONTROL_FPS, JOINT_NAMES, NUM_JOINTS, ROBOT_TYPE
+
+FPS = CONTROL_FPS
+NUM_POINTS = 100  # object-surface points per frame (HOP: 100, raw xyz in the robot base frame)
+CONTEXT_STEPS = 16  # HOP's history length
+
+STATE = "observation.state"
+ACTION = "action"
+POINTCLOUD = "observation.pointcloud"
+# Flattened point cloud: LeRobot's diffusion policy needs a 1-D environment_state (or an image).
+ENVIRONMENT_STATE = "observation.environment_state"
+
+# Env observation keys, as lerobot-eval maps them: agent_pos -> observation.state,
+# environment_state -> observation.environment_state, any other array key k -> observation.k.
+ENV_AGENT_POS = "agent_pos"
+ENV_POINTCLOUD = "pointcloud"
+ENV_ENVIRONMENT_STATE = "environment_state"
+
+
+def dataset_features(num_points: int = NUM_POINTS, with_environment_state: bool = True) -> dict[str, dict]:
+    """`features` argument of `LeRobotDataset.create` for robot data of this project."""
+    features = {
+        STATE: {"dtype": "float32", "shape": (NUM_JOINTS,), "names": list(JOINT_NAMES)},
+        ACTION: {"dtype": "float32", "shape": (NUM_JOINTS,), "names": list(JOINT_NAMES)},
+        POINTCLOUD: {"dtype": "float32", "shape": (num_points, 3), "names": ["point", "xyz"]},
+    }
+    if with_environment_state:
+        features[ENVIRONMENT_STATE] = {"dtype": "float32", "shape": (num_points * 3,), "names": None}
+    return features
+
+
+__all__ = [
+    "ACTION",
+    "CONTEXT_STEPS",
+    "ENVIRONMENT_STATE",
+    "ENV_AGENT_POS",
+    "ENV_ENVIRONMENT_STATE",
+    "ENV_POINTCLOUD",
+    "FPS",
+    "NUM_POINTS",
+    "POINTCLOUD",
+    "ROBOT_TYPE",
+    "STATE",
+    "dataset_features",
+]
