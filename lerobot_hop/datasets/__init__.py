@@ -1,0 +1,25 @@
+"""Hand-object clips: the data model, dataset loaders and the synthetic generator."""
+
+from lerobot_hop.datasets.clip import (
+    CONTROL_FPS,
+    FINGERTIPS,
+    HAND_BONES,
+    KEYPOINT_NAMES,
+    KEYPOINT_PARENTS,
+    ClipError,
+    ClipSource,
+    HandObjectClip,
+    Table,
+)
+
+__all__ = [
+    "CONTROL_FPS",
+    "FINGERTIPS",
+    "HAND_BONES",
+    "KEYPOINT_NAMES",
+    "KEYPOINT_PARENTS",
+    "ClipError",
+    "ClipSource",
+    "HandObjectClip",
+    "Table",
+]
