@@ -1,0 +1,117 @@
+"""Configuration of the HOP policy: a causal transformer over a 16-step proprio + object history.
+
+Defaults follow the HOP paper and code (CoRL 2024); see DESIGN.md §4 "HOP policy".
+"""
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import FeatureType, NormalizationMode, PreTrainedConfig
+from lerobot.optim import AdamWConfig
+from lerobot.utils.constants import ACTION, OBS_STATE
+
+OBS_POINTCLOUD = "observation.pointcloud"
+
+
+@PreTrainedConfig.register_subclass("hop")
+@dataclass
+class HOPConfig(PreTrainedConfig):
+    """HOP policy configuration.
+
+    The object observation is `observation.pointcloud` (N, 3) when the dataset has it, otherwise a
+    single depth image `observation.images.<cam>` (1, H, W) encoded by a small CNN.
+    """
+
+    # Context length in control steps; the transformer sees 2 tokens per step.
+    n_obs_steps: int = 16
+
+    # State and action to [-1, 1] from dataset min/max; the point cloud stays raw xyz (metres), so
+    # only these keys are normalised (see processor_hop).
+    normalization_mapping: dict[str, NormalizationMode] = field(
+        default_factory=lambda: {
+            "STATE": NormalizationMode.MIN_MAX,
+            "ACTION": NormalizationMode.MIN_MAX,
+            "VISUAL": NormalizationMode.MEAN_STD,
+        }
+    )
+
+    # Transformer (GPT-2 style, pre-LayerNorm blocks).
+    dim_model: int = 192
+    n_layers: int = 4
+    n_heads: int = 4
+    mlp_ratio: int = 4
+    dropout: float = 0.0
+
+    # Object encoders.
+    pointnet_hidden_dims: list[int] = field(default_factory=lambda: [64, 64])
+    depth_channels: list[int] = field(default_factory=lambda: [16, 32, 64, 64])
+
+    # Training-time Gaussian noise on the normalised proprio input (0 disables it).
+    proprio_noise_std: float = 0.1
+
+    # Hand-only prior ablation (paper §5.3): the object token carries no observation, only a learned
+    # placeholder, so the prior is trained on proprio history alone.
+    mask_object_observation: bool = False
+
+    # Training preset.
+    optimizer_lr: float = 1e-4
+    optimizer_weight_decay: float = 1e-2
+    optimizer_grad_clip_norm: float = 0.25
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.dim_model % self.n_heads != 0:
+            raise ValueError(f"dim_model ({self.dim_model}) must be divisible by n_heads ({self.n_heads}).")
+        if self.n_obs_steps < 1:
+            raise ValueError(f"n_obs_steps must be >= 1, got {self.n_obs_steps}.")
+
+    @property
+    def object_feature_key(self) -> str:
+        """The input key the object token is computed from."""
+        if self.input_features and OBS_POINTCLOUD in self.input_features:
+            return OBS_POINTCLOUD
+        images = sorted(self.image_features)
+        if len(images) != 1:
+            raise ValueError(
+                f"HOP needs '{OBS_POINTCLOUD}' or exactly one depth image feature; got images {images}."
+            )
+        return images[0]
+
+    @property
+    def uses_pointcloud(self) -> bool:
+        return self.object_feature_key == OBS_POINTCLOUD
+
+    def validate_features(self) -> None:
+        if self.robot_state_feature is None:
+            raise ValueError(f"HOP needs '{OBS_STATE}' among the input features.")
+        if self.action_feature is None:
+            raise ValueError(f"HOP needs '{ACTION}' among the output features.")
+        key = self.object_feature_key
+        shape = tuple(self.input_features[key].shape)
+        if key == OBS_POINTCLOUD:
+            if len(shape) != 2 or shape[1] != 3:
+                raise ValueError(f"'{OBS_POINTCLOUD}' must have shape (N, 3), got {shape}.")
+        elif self.input_features[key].type is not FeatureType.VISUAL or len(shape) != 3:
+            raise ValueError(f"Depth image '{key}' must be a (C, H, W) visual feature, got {shape}.")
+
+    def get_optimizer_preset(self) -> AdamWConfig:
+        return AdamWConfig(
+            lr=self.optimizer_lr,
+            weight_decay=self.optimizer_weight_decay,
+            grad_clip_norm=self.optimizer_grad_clip_norm,
+        )
+
+    def get_scheduler_preset(self) -> None:
+        return None
+
+    @property
+    def observation_delta_indices(self) -> list[int]:
+        return list(range(1 - self.n_obs_steps, 1))
+
+    @property
+    def action_delta_indices(self) -> list[int]:
+        # The target at step t is the action taken at t, for every step of the context.
+        return list(range(1 - self.n_obs_steps, 1))
+
+    @property
+    def reward_delta_indices(self) -> None:
+        return None

@@ -1,0 +1,253 @@
+"""HOP policy: a GPT-2-style causal transformer over a history of (proprio, object) tokens.
+
+Per control step t the model sees two tokens, proprio_t = Linear(state_t) and object_t =
+PointNet(point cloud_t) (or a CNN over a depth image), each plus a learned embedding of t. Tokens are
+interleaved (p_0, o_0, p_1, o_1, ...) under a causal mask, and a linear head on o_t predicts a_t, so
+one forward pass trains every position and the last position gives the next action at inference.
+"""
+
+from collections import deque
+
+import torch
+import torch.nn.functional as F  # noqa: N812
+from lerobot.policies.pretrained import PreTrainedPolicy
+from lerobot.utils.constants import ACTION, OBS_STATE
+from torch import Tensor, nn
+
+from .configuration_hop import HOPConfig
+
+
+class PointNetEncoder(nn.Module):
+    """Per-point MLP with ELU, then max-pool over points: (..., N, 3) -> (..., d)."""
+
+    def __init__(self, hidden_dims: list[int], out_dim: int):
+        super().__init__()
+        layers: list[nn.Module] = []
+        in_dim = 3
+        for width in hidden_dims:
+            layers += [nn.Linear(in_dim, width), nn.ELU()]
+            in_dim = width
+        layers += [nn.Linear(in_dim, out_dim), nn.ELU()]
+        self.mlp = nn.Sequential(*layers)
+
+    def forward(self, points: Tensor) -> Tensor:
+        return self.mlp(points).amax(dim=-2)
+
+
+class DepthEncoder(nn.Module):
+    """Four stride-2 conv layers with ELU, global average pool, linear: (..., C, H, W) -> (..., d)."""
+
+    def __init__(self, in_channels: int, channels: list[int], out_dim: int):
+        super().__init__()
+        layers: list[nn.Module] = []
+        for width in channels:
+            layers += [nn.Conv2d(in_channels, width, kernel_size=3, stride=2, padding=1), nn.ELU()]
+            in_channels = width
+        self.conv = nn.Sequential(*layers)
+        self.proj = nn.Linear(in_channels, out_dim)
+
+    def forward(self, images: Tensor) -> Tensor:
+        lead = images.shape[:-3]
+        features = self.conv(images.flatten(0, -4)).mean(dim=(-2, -1))
+        return self.proj(features).unflatten(0, lead)
+
+
+class CausalSelfAttention(nn.Module):
+    def __init__(self, dim: int, n_heads: int, dropout: float):
+        super().__init__()
+        self.n_heads = n_heads
+        self.qkv = nn.Linear(dim, 3 * dim)
+        self.proj = nn.Linear(dim, dim)
+        self.dropout = dropout
+
+    def forward(self, x: Tensor, attn_mask: Tensor) -> Tensor:
+        b, n, d = x.shape
+        q, k, v = self.qkv(x).view(b, n, 3, self.n_heads, d // self.n_heads).permute(2, 0, 3, 1, 4)
+        dropout = self.dropout if self.training else 0.0
+        y = F.scaled_dot_product_attention(q, k, v, attn_mask=attn_mask, dropout_p=dropout)
+        return self.proj(y.transpose(1, 2).reshape(b, n, d))
+
+
+class Block(nn.Module):
+    """GPT-2 block: pre-LayerNorm attention and MLP, each with a residual."""
+
+    def __init__(self, dim: int, n_heads: int, mlp_ratio: int, dropout: float):
+        super().__init__()
+        self.ln_1 = nn.LayerNorm(dim)
+        self.attn = CausalSelfAttention(dim, n_heads, dropout)
+        self.ln_2 = nn.LayerNorm(dim)
+        self.mlp = nn.Sequential(
+            nn.Linear(dim, mlp_ratio * dim),
+            nn.GELU(approximate="tanh"),
+            nn.Linear(mlp_ratio * dim, dim),
+            nn.Dropout(dropout),
+        )
+
+    def forward(self, x: Tensor, attn_mask: Tensor) -> Tensor:
+        x = x + self.attn(self.ln_1(x), attn_mask)
+        return x + self.mlp(self.ln_2(x))
+
+
+class HOPTransformer(nn.Module):
+    """The network on normalised tensors: state (B, T, S), object obs (B, T, ...) -> actions (B, T, A)."""
+
+    def __init__(self, config: HOPConfig):
+        super().__init__()
+        self.config = config
+        d = config.dim_model
+        state_dim = config.robot_state_feature.shape[0]
+        action_dim = config.action_feature.shape[0]
+        self.proprio_proj = nn.Linear(state_dim, d)
+        if config.uses_pointcloud:
+            self.object_encoder = PointNetEncoder(config.pointnet_hidden_dims, d)
+        else:
+            channels = config.input_features[config.object_feature_key].shape[0]
+            self.object_encoder = DepthEncoder(channels, config.depth_channels, d)
+        self.object_mask_token = nn.Parameter(torch.zeros(d))
+        self.time_embedding = nn.Parameter(torch.zeros(config.n_obs_steps, d))
+        self.ln_in = nn.LayerNorm(d)
+        self.drop = nn.Dropout(config.dropout)
+        self.blocks = nn.ModuleList(
+            Block(d, config.n_heads, config.mlp_ratio, config.dropout) for _ in range(config.n_layers)
+        )
+        self.ln_f = nn.LayerNorm(d)
+        self.action_head = nn.Linear(d, action_dim)
+        self.apply(self._init_weights)
+        nn.init.normal_(self.time_embedding, std=0.02)
+
+    @staticmethod
+    def _init_weights(module: nn.Module) -> None:
+        if isinstance(module, nn.Linear):
+            nn.init.normal_(module.weight, std=0.02)
+            nn.init.zeros_(module.bias)
+
+    def encode_object(self, obj: Tensor) -> Tensor:
+        """Object embedding per step, (B, T, d); the learned placeholder when the object is masked."""
+        if self.config.mask_object_observation:
+            return self.object_mask_token.expand(*obj.shape[:2], -1)
+        return self.object_encoder(obj)
+
+    def forward(self, state: Tensor, obj: Tensor, is_pad: Tensor | None = None) -> tuple[Tensor, Tensor]:
+        """Returns (actions (B, T, A), object embeddings (B, T, d)).
+
+        `is_pad` (B, T) marks steps that lie outside the episode: no token attends to them (each
+        token still attends to itself, so padded rows stay finite; their outputs are meaningless).
+        """
+        b, t, _ = state.shape
+        if t > self.config.n_obs_steps:
+            raise ValueError(f"Context of {t} steps exceeds n_obs_steps={self.config.n_obs_steps}.")
+        object_embedding = self.encode_object(obj)
+        time = self.time_embedding[-t:]  # a shorter context is the tail of a full one
+        tokens = torch.stack([self.proprio_proj(state) + time, object_embedding + time], dim=2)
+        x = self.drop(self.ln_in(tokens.reshape(b, 2 * t, -1)))
+
+        n = 2 * t
+        attn_mask = torch.ones(n, n, dtype=torch.bool, device=x.device).tril()
+        attn_mask = attn_mask.expand(b, 1, n, n)
+        if is_pad is not None:
+            key_ok = (~is_pad).repeat_interleave(2, dim=1)[:, None, None, :]
+            eye = torch.eye(n, dtype=torch.bool, device=x.device)
+            attn_mask = (attn_mask & key_ok) | eye
+        for block in self.blocks:
+            x = block(x, attn_mask)
+        object_tokens = self.ln_f(x).view(b, t, 2, -1)[:, :, 1]
+        return self.action_head(object_tokens), object_embedding
+
+
+class HOPPolicy(PreTrainedPolicy):
+    """HOP's causal transformer prior as a LeRobot policy (pretraining, BC finetuning, PPO actor)."""
+
+    config_class = HOPConfig
+    name = "hop"
+
+    def __init__(self, config: HOPConfig, **kwargs):
+        # kwargs: make_policy passes dataset_stats / dataset_meta; normalisation lives in the processor.
+        super().__init__(config)
+        config.validate_features()
+        self.config = config
+        self.model = HOPTransformer(config)
+        self.reset()
+
+    def get_optim_params(self) -> dict:
+        return self.parameters()
+
+    def reset(self) -> None:
+        """Forget the observation history; call on every env reset."""
+        self._history: dict[str, deque[Tensor]] = {
+            OBS_STATE: deque(maxlen=self.config.n_obs_steps),
+            self.config.object_feature_key: deque(maxlen=self.config.n_obs_steps),
+        }
+
+    def _inputs(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
+        state = batch[OBS_STATE]
+        if self.training and self.config.proprio_noise_std > 0:
+            state = state + self.config.proprio_noise_std * torch.randn_like(state)
+        return state, batch[self.config.object_feature_key]
+
+    def _step_is_pad(self, batch: dict[str, Tensor]) -> Tensor | None:
+        """Steps outside the episode, from the LeRobot `<key>_is_pad` masks of the inputs and action."""
+        masks = [
+            batch[f"{key}_is_pad"]
+            for key in (OBS_STATE, self.config.object_feature_key, ACTION)
+            if f"{key}_is_pad" in batch
+        ]
+        if not masks:
+            return None
+        return torch.stack(masks).any(dim=0)
+
+    def forward(self, batch: dict[str, Tensor], reduction: str = "mean") -> tuple[Tensor, dict]:
+        """L1 loss between predicted and dataset actions at every non-padded step of the context."""
+        is_pad = self._step_is_pad(batch)
+        pred, _ = self.model(*self._inputs(batch), is_pad=is_pad)
+        target = batch[ACTION]
+        valid = torch.ones(target.shape[:2], device=target.device) if is_pad is None else (~is_pad).float()
+        per_step = (pred - target).abs().mean(dim=-1) * valid
+        per_sample = per_step.sum(dim=1) / valid.sum(dim=1).clamp(min=1)
+        if reduction == "none":
+            return per_sample, {}
+        loss = per_step.sum() / valid.sum().clamp(min=1)
+        return loss, {"l1_loss": loss.item()}
+
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
+        """Actions (B, 1, A) at the last step of a (B, T, ...) normalised history batch."""
+        pred, _ = self.model(*self._inputs(batch), is_pad=self._step_is_pad(batch))
+        return pred[:, -1:]
+
+    @torch.no_grad()
+    def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
+        """Append one normalised observation (B, ...) to the history and return the next action (B, A).
+
+        Until the history holds n_obs_steps observations it is left-padded and the padding masked,
+        exactly as episode starts look in training.
+        """
+        history = self._history_batch(batch)
+        pred, _ = self.model(*self._inputs(history), is_pad=history[f"{OBS_STATE}_is_pad"])
+        return pred[:, -1]
+
+    def _history_batch(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        state = batch[OBS_STATE]
+        obj = batch[self.config.object_feature_key]
+        obj_dims = 2 if self.config.uses_pointcloud else 3
+        if obj.dim() == obj_dims:  # unbatched object observation from a single env
+            obj = obj.unsqueeze(0)
+        self._history[OBS_STATE].append(state)
+        self._history[self.config.object_feature_key].append(obj)
+        n_real = len(self._history[OBS_STATE])
+        n_pad = self.config.n_obs_steps - n_real
+        out = {}
+        for key, steps in self._history.items():
+            out[key] = torch.stack([steps[0]] * n_pad + list(steps), dim=1)
+        is_pad = torch.zeros(state.shape[0], self.config.n_obs_steps, dtype=torch.bool, device=state.device)
+        is_pad[:, :n_pad] = True
+        out[f"{OBS_STATE}_is_pad"] = is_pad
+        return out
+
+    def action_mean_and_embedding(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
+        """For a PPO actor/critic: normalised action mean (B, A) and the object embedding (B, d) at the
+        last step of a (B, T, ...) normalised history. Gradients flow (detach the embedding for a critic).
+        """
+        pred, object_embedding = self.model(
+            batch[OBS_STATE], batch[self.config.object_feature_key], is_pad=self._step_is_pad(batch)
+        )
+        return pred[:, -1], object_embedding[:, -1]
