@@ -67,12 +67,14 @@ class Table:
     """The support surface under the object: horizontal plane z = height, a rectangle in x-y.
 
     Retargeting needs it to place its table model where the human's table was (and to randomise
-    around it); ``None`` on a clip means the source did not observe one.
+    around it); ``None`` on a clip means the source did not observe one. The defaults are the
+    project's scene convention (lerobot_hop/robot/scene.py): table top at z = 0, centre 0.65 m
+    ahead of the robot base on +x, 0.6 m deep and 1.0 m wide.
     """
 
     height: float = 0.0
     center_xy: tuple[float, float] = (0.65, 0.0)
-    size_xy: tuple[float, float] = (0.8, 1.0)
+    size_xy: tuple[float, float] = (0.6, 1.0)
 
 
 @dataclass
