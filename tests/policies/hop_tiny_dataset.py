@@ -57,12 +57,19 @@ def write_tiny_dataset(
     """Write and finalize the dataset under `root`; returns the (write-mode) dataset object."""
     rng = np.random.default_rng(seed)
     dataset = LeRobotDataset.create(
-        repo_id=repo_id, fps=FPS, features=hop_features(), root=root, robot_type="xarm7_allegro", use_videos=False
+        repo_id=repo_id,
+        fps=FPS,
+        features=hop_features(),
+        root=root,
+        robot_type="xarm7_allegro",
+        use_videos=False,
     )
     for _ in range(n_episodes):
         episode = make_episode(rng, episode_length, scale, offset)
         for t in range(episode_length):
-            dataset.add_frame({key: value[t] for key, value in episode.items()} | {"task": "reach the object"})
+            dataset.add_frame(
+                {key: value[t] for key, value in episode.items()} | {"task": "reach the object"}
+            )
         dataset.save_episode()
     dataset.finalize()
     return dataset
