@@ -1,0 +1,127 @@
+"""Human hand keypoints -> robot keypoint targets x_h[k] of Eq. 1.
+
+The Allegro hand is not a scaled human hand: its knuckles are 4.35 cm apart (a human's ~2 cm),
+its fingers 1.5-1.8x longer and its thumb has different bone proportions. Matching raw positions
+would ask for the impossible, so the mapping keeps what matters for the interaction and adapts the
+rest to the robot's own geometry:
+
+* palm: the human palm frame (origin at the centroid of the index/middle/ring knuckles, axes from
+  the knuckles and the wrist) carries the robot's own palm template (wrist, knuckles, thumb base as
+  they sit on the robot), so the robot palm takes the human palm's pose without distortion;
+* fingers: each bone keeps the human bone's direction with the robot bone's length (times
+  ``bone_scale``), chained from the mapped knuckle, so the robot finger curls like the human one.
+
+Anchoring at the knuckles rather than the wrist keeps the fingers where the object is.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lerobot_hop.robot import HUMAN_TO_ROBOT, RobotKinematics, home_qpos
+
+# Human keypoints that define the palm frame (MANO order): wrist, index, middle, ring knuckles.
+WRIST, INDEX_MCP, MIDDLE_MCP, RING_MCP = 0, 5, 9, 13
+KNUCKLES = (INDEX_MCP, MIDDLE_MCP, RING_MCP)
+# Keypoints placed rigidly with the palm (wrist, knuckles, thumb base); the rest follow bones.
+PALM_KEYPOINTS = (0, 1, 5, 9, 13)
+# (parent, child) bones of the mapped fingers, in chain order.
+FINGER_BONES = (
+    (1, 2), (2, 3), (3, 4),
+    (5, 6), (6, 7), (7, 8),
+    (9, 10), (10, 11), (11, 12),
+    (13, 14), (14, 15), (15, 16),
+)  # fmt: skip
+HUMAN_KEYPOINTS = tuple(sorted(HUMAN_TO_ROBOT))  # the 17 mapped human keypoints
+
+
+def _default_weights() -> dict[int, float]:
+    weights = dict.fromkeys(HUMAN_KEYPOINTS, 1.0)
+    weights.update({4: 2.0, 8: 2.0, 12: 2.0, 16: 2.0})  # fingertips decide contacts
+    weights.update({1: 0.5})  # the robot's thumb base moves with thj0; the human's barely does
+    return weights
+
+
+@dataclass
+class MappingConfig:
+    """How human keypoints become robot targets, and how much each target matters.
+
+    weights: per human keypoint index (MANO order) -> weight in Eq. 1; 0 drops a keypoint.
+    bone_scale: robot finger bone lengths are multiplied by this (1 = the robot's own lengths).
+    """
+
+    weights: dict[int, float] = field(default_factory=_default_weights)
+    bone_scale: float = 1.0
+
+
+def palm_frames(keypoints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Palm frames of (..., 21 or more, 3) keypoints: rotations (..., 3, 3) and origins (..., 3).
+
+    x: knuckle centroid -> wrist reversed (along the fingers); y: across the knuckles (ring ->
+    index), made orthogonal; z = x × y (the palm normal). Only wrist and the 3 knuckles are used.
+    """
+    origin = keypoints[..., KNUCKLES, :].mean(axis=-2)
+    x = origin - keypoints[..., WRIST, :]
+    x /= np.linalg.norm(x, axis=-1, keepdims=True)
+    across = keypoints[..., INDEX_MCP, :] - keypoints[..., RING_MCP, :]
+    y = across - np.sum(across * x, axis=-1, keepdims=True) * x
+    y /= np.linalg.norm(y, axis=-1, keepdims=True)
+    z = np.cross(x, y)
+    return np.stack([x, y, z], axis=-1), origin
+
+
+class HandMapping:
+    """Maps (T, 21, 3) human keypoints to (T, K, 3) targets for the robot keypoints `robot_keypoints`."""
+
+    def __init__(self, config: MappingConfig | None = None):
+        self.config = config or MappingConfig()
+        unknown = set(self.config.weights) - set(HUMAN_KEYPOINTS)
+        if unknown:
+            raise ValueError(f"weights for unmapped keypoints {sorted(unknown)}; mapped: {HUMAN_KEYPOINTS}")
+        self.human = tuple(h for h in HUMAN_KEYPOINTS if self.config.weights.get(h, 0.0) > 0)
+        self.robot_keypoints = tuple(HUMAN_TO_ROBOT[h] for h in self.human)
+        self.weights = np.array([self.config.weights[h] for h in self.human])
+        # The robot's own hand at its home pose gives the palm template and the bone lengths.
+        robot = np.zeros((21, 3))
+        kinematics = RobotKinematics(tuple(HUMAN_TO_ROBOT[h] for h in HUMAN_KEYPOINTS))
+        robot[list(HUMAN_KEYPOINTS)] = kinematics.positions(home_qpos())
+        rot, origin = palm_frames(robot)
+        self.palm_template = {h: rot.T @ (robot[h] - origin) for h in PALM_KEYPOINTS}
+        lengths = {(p, c): float(np.linalg.norm(robot[c] - robot[p])) for p, c in FINGER_BONES}
+        self.bone_lengths = {bone: self.config.bone_scale * length for bone, length in lengths.items()}
+
+    def targets(self, keypoints: np.ndarray) -> np.ndarray:
+        """(T, 21, 3) human keypoints -> (T, K, 3) robot targets, K = len(self.robot_keypoints)."""
+        keypoints = np.asarray(keypoints, dtype=np.float64)
+        rot, origin = palm_frames(keypoints)
+        out = np.zeros_like(keypoints)
+        for h, local in self.palm_template.items():
+            out[..., h, :] = origin + rot @ local
+        for p, c in FINGER_BONES:
+            bone = keypoints[..., c, :] - keypoints[..., p, :]
+            direction = bone / np.maximum(np.linalg.norm(bone, axis=-1, keepdims=True), 1e-9)
+            out[..., c, :] = out[..., p, :] + self.bone_lengths[(p, c)] * direction
+        return out[..., list(self.human), :]
+
+
+def humanize(robot_keypoints: np.ndarray, palm_scale: float = 0.8, bone_scale: float = 0.6) -> np.ndarray:
+    """A human-sized hand whose mapping is exactly `robot_keypoints`: the inverse of HandMapping.
+
+    robot_keypoints: (T, 17, 3) in HUMAN_KEYPOINTS order (FK of a robot trajectory). The palm is
+    shrunk about the knuckle centroid (same frame and origin), bones shortened along their own
+    direction, and a little finger added beside the ring finger. Used to build test clips whose
+    retargeting has a known, reachable answer (with `MappingConfig(bone_scale=1)`).
+    """
+    robot = np.zeros((*robot_keypoints.shape[:-2], 21, 3))
+    robot[..., list(HUMAN_KEYPOINTS), :] = robot_keypoints
+    _, origin = palm_frames(robot)
+    human = np.zeros_like(robot)
+    for h in PALM_KEYPOINTS:
+        human[..., h, :] = origin + palm_scale * (robot[..., h, :] - origin)
+    for p, c in FINGER_BONES:
+        human[..., c, :] = human[..., p, :] + bone_scale * (robot[..., c, :] - robot[..., p, :])
+    offset = robot[..., RING_MCP, :] - robot[..., MIDDLE_MCP, :]
+    human[..., 17:21, :] = human[..., 13:17, :] + palm_scale * offset[..., None, :]
+    return human

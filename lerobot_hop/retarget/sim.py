@@ -1,0 +1,140 @@
+"""The simulator in the loop: the robot in a MuJoCo scene with the clip's object as a mocap body.
+
+Each chosen action is executed through the robot's PD position servos for one 50 ms control step
+(20 physics steps of 2.5 ms); the joint state reached is φ[k]. The object does not move by physics:
+a mocap body follows its observed pose (the cheapest way to follow a pose, and the hand still cannot
+pass through it). Contacts between the robot and the table, its base, the floor or walls are
+watched at every physics step, since a touch inside one control step still disqualifies an attempt.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import mujoco
+import numpy as np
+
+from lerobot_hop.robot import (
+    Box,
+    SceneConfig,
+    actuator_indices,
+    control_substeps,
+    joint_qpos_indices,
+    robot_geom_ids,
+    scene_geom_ids,
+    scene_spec,
+    site_name,
+)
+
+OBJECT_BODY = "object"
+
+
+@dataclass
+class SimConfig:
+    """Scene additions and what counts as a forbidden contact.
+
+    forbidden: scene geoms the robot must never touch ("wall" matches every wall_<i>).
+    hull_vertices: cap on the object's convex collision hull (MuJoCo maxhullvert): ~30% cheaper
+    contact-rich steps than an uncapped hull, and human-clip objects are only known that well.
+    """
+
+    walls: tuple[Box, ...] = field(default_factory=tuple)
+    forbidden: tuple[str, ...] = ("table", "table_base", "floor", "wall")
+    hull_vertices: int = 64
+    object_friction: float = 1.0
+
+
+def rotation_to_quat(rotation: np.ndarray) -> np.ndarray:
+    """3x3 rotation -> MuJoCo (w, x, y, z) quaternion."""
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation, dtype=np.float64).reshape(9))
+    return quat
+
+
+class RetargetScene:
+    """One compiled scene per clip (its object hull); each attempt moves the table and resets."""
+
+    def __init__(
+        self,
+        object_vertices: np.ndarray,
+        robot_keypoints: tuple[str, ...],
+        scene: SceneConfig,
+        config: SimConfig,
+    ):
+        self.config = config
+        spec = scene_spec(replace(scene, walls=tuple(scene.walls) + tuple(config.walls)))
+        mesh = spec.add_mesh(name="object_hull")
+        mesh.uservert = np.asarray(object_vertices, dtype=np.float32).reshape(-1)
+        mesh.maxhullvert = config.hull_vertices
+        body = spec.worldbody.add_body(name=OBJECT_BODY, mocap=True)
+        body.add_geom(
+            name="object",
+            type=mujoco.mjtGeom.mjGEOM_MESH,
+            meshname="object_hull",
+            contype=1,
+            conaffinity=3,
+            friction=[config.object_friction, 0.01, 0.001],
+            rgba=[0.8, 0.3, 0.2, 1],
+        )
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        self.substeps = control_substeps(self.model)
+        self.qpos_idx = joint_qpos_indices(self.model)
+        self.act_idx = actuator_indices(self.model)
+        self.mocap_id = int(self.model.body(OBJECT_BODY).mocapid[0])
+        self.site_ids = np.array([self.model.site(site_name(k)).id for k in robot_keypoints])
+        self.robot_geoms = robot_geom_ids(self.model)
+        named = scene_geom_ids(self.model)
+        self.forbidden = {
+            gid: name
+            for name, gid in named.items()
+            if name in config.forbidden or any(name.startswith(f + "_") for f in config.forbidden)
+        }
+        self._forbidden_ids = np.array(sorted(self.forbidden))
+        self._table_geoms = {n: named[n] for n in ("table", "table_base")}
+        self._table_z = {n: float(self.model.geom_pos[g][2]) for n, g in self._table_geoms.items()}
+
+    def reset(self, q0: np.ndarray, table_xy: tuple[float, float], table_yaw: float, object_pose: np.ndarray):
+        """Place the table, the object and the robot (at rest at q0, servos holding q0)."""
+        for name, gid in self._table_geoms.items():
+            self.model.geom_pos[gid] = [table_xy[0], table_xy[1], self._table_z[name]]
+            self.model.geom_quat[gid] = [np.cos(table_yaw / 2), 0.0, 0.0, np.sin(table_yaw / 2)]
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[self.qpos_idx] = q0
+        self.data.ctrl[self.act_idx] = q0
+        self._place_object(object_pose)
+        mujoco.mj_forward(self.model, self.data)
+
+    def _place_object(self, pose: np.ndarray) -> None:
+        self.data.mocap_pos[self.mocap_id] = pose[:3, 3]
+        self.data.mocap_quat[self.mocap_id] = rotation_to_quat(pose[:3, :3])
+
+    def step(self, action: np.ndarray, object_pose: np.ndarray) -> set[str]:
+        """Run one control step toward `action` with the object at `object_pose`; return the names
+        of forbidden geoms the robot touched during it."""
+        self._place_object(object_pose)
+        self.data.ctrl[self.act_idx] = action
+        touched: set[str] = set()
+        for _ in range(self.substeps):
+            mujoco.mj_step(self.model, self.data)
+            if self.data.ncon:
+                touched |= self.forbidden_contacts()
+        mujoco.mj_kinematics(self.model, self.data)
+        return touched
+
+    def forbidden_contacts(self) -> set[str]:
+        """Names of forbidden geoms in contact with the robot in the current contact list."""
+        geoms = self.data.contact.geom[: self.data.ncon]
+        robot = np.isin(geoms, self.robot_geoms)
+        scene = np.isin(geoms, self._forbidden_ids)
+        hits = (robot[:, 0] & scene[:, 1]) | (robot[:, 1] & scene[:, 0])
+        return {self.forbidden[int(g)] for pair in geoms[hits] for g in pair if int(g) in self.forbidden}
+
+    @property
+    def joint_state(self) -> np.ndarray:
+        return self.data.qpos[self.qpos_idx].copy()
+
+    @property
+    def keypoints(self) -> np.ndarray:
+        """(K, 3) robot keypoint positions in the current state (valid after reset/step)."""
+        return self.data.site_xpos[self.site_ids].copy()
