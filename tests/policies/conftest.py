@@ -1,0 +1,33 @@
+"""Shared fixtures: a tiny dataset, and one `lerobot-train --policy.type=hop` checkpoint per session."""
+
+from pathlib import Path
+
+import pytest
+from hop_helpers import run_lerobot_train
+from hop_tiny_dataset import write_tiny_dataset
+
+
+@pytest.fixture(scope="session")
+def tiny_dataset_root(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("hop_data") / "hop_tiny"
+    write_tiny_dataset(root)
+    return root
+
+
+@pytest.fixture(scope="session")
+def trained_checkpoint(tiny_dataset_root, tmp_path_factory) -> Path:
+    """pretrained_model/ folder of a 30-step lerobot-train run on the tiny dataset."""
+    output_dir = tmp_path_factory.mktemp("hop_train") / "run"
+    run_lerobot_train(
+        [
+            "--policy.type=hop",
+            "--dataset.repo_id=local/hop_tiny",
+            f"--dataset.root={tiny_dataset_root}",
+            "--batch_size=8",
+            "--steps=30",
+            "--save_freq=30",
+            "--seed=0",
+        ],
+        output_dir,
+    )
+    return output_dir / "checkpoints" / "last" / "pretrained_model"
