@@ -1,0 +1,265 @@
+"""What the three HOP tasks share: robot servo stepping, observations, rendering, success counting.
+
+A task (in dm_control's split) is a scene builder plus per-episode logic. Subclasses provide
+`_build_scene(spec, variant)` (add their bodies to the robot scene), `_variants()` (the distinct
+compiled models, e.g. one per YCB object), `_on_activate()` (cache ids; set `points_body`, the
+body carrying the tracked point cloud), `_initialize_episode(rng)`, `_local_points()` and
+`_evaluate()` (dense reward, and whether the success condition holds this step). The base counts
+consecutive success steps, so "hold for N steps" criteria need no per-task code.
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from lerobot_hop.features import ENV_AGENT_POS, ENV_ENVIRONMENT_STATE, ENV_POINTCLOUD, FPS, NUM_POINTS
+from lerobot_hop.robot import (
+    FINGERTIPS,
+    NUM_JOINTS,
+    SceneConfig,
+    actuator_indices,
+    control_substeps,
+    home_qpos,
+    joint_dof_indices,
+    joint_limits,
+    joint_qpos_indices,
+    robot_geom_ids,
+    scene_spec,
+    site_name,
+)
+
+OBS_TYPES = ("pointcloud", "pointcloud_pixels")
+RENDER_CAMERA = "front"
+DEPTH_RANGE = (0.3, 2.5)  # metres mapped onto the uint8 depth image
+
+
+@dataclass
+class TaskConfig:
+    """Options every task accepts (gym kwargs)."""
+
+    obs_type: str = "pointcloud"  # "pointcloud_pixels" adds a uint8 depth image under "pixels"
+    render_size: tuple[int, int] = (256, 256)  # (height, width) of render() RGB frames
+    depth_size: int = 128
+    success_hold_steps: int = 1
+    init_joint_noise: float = 0.02  # rad, uniform, added to the home pose at reset
+    settle_steps: int = 40  # physics steps with the robot holding still, so objects rest at reset
+
+
+@dataclass
+class StepResult:
+    reward: float
+    success_now: bool
+    terms: dict[str, float]
+
+
+class HopTaskEnv(gym.Env, abc.ABC):
+    """xArm7 + Allegro in a table scene, controlled at 20 Hz by absolute joint position targets."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": FPS}  # noqa: RUF012 (gymnasium API)
+    task_description = ""
+
+    def __init__(self, config: TaskConfig, render_mode: str | None = "rgb_array"):
+        if config.obs_type not in OBS_TYPES:
+            raise ValueError(f"obs_type must be one of {OBS_TYPES}, got {config.obs_type!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
+        self.config = config
+        self.render_mode = render_mode
+        self.task = type(self).__name__
+        limits = joint_limits().astype(np.float32)
+        self.action_space = gym.spaces.Box(limits[:, 0], limits[:, 1], dtype=np.float32)
+        spaces = {
+            ENV_AGENT_POS: gym.spaces.Box(limits[:, 0] - 0.1, limits[:, 1] + 0.1, dtype=np.float32),
+            ENV_POINTCLOUD: gym.spaces.Box(-np.inf, np.inf, (NUM_POINTS, 3), np.float32),
+            ENV_ENVIRONMENT_STATE: gym.spaces.Box(-np.inf, np.inf, (NUM_POINTS * 3,), np.float32),
+        }
+        if config.obs_type == "pointcloud_pixels":
+            spaces["pixels"] = gym.spaces.Box(0, 255, (config.depth_size, config.depth_size, 1), np.uint8)
+        self.observation_space = gym.spaces.Dict(spaces)
+        self._compiled: dict[str, mujoco.MjModel] = {}
+        self._renderers: dict[tuple[str, str], mujoco.Renderer] = {}
+        self._activate(self._variants()[0])
+
+    # --- subclass interface -------------------------------------------------------------------
+
+    def _variants(self) -> tuple[str, ...]:
+        """Names of the distinct scenes this task switches between (one compiled model each)."""
+        return ("default",)
+
+    def _select_variant(self, rng: np.random.Generator) -> str:
+        return self._variants()[0]
+
+    @abc.abstractmethod
+    def _build_scene(self, spec: mujoco.MjSpec, variant: str) -> None:
+        """Add the task's bodies to the robot scene spec."""
+
+    @abc.abstractmethod
+    def _initialize_episode(self, rng: np.random.Generator) -> None:
+        """Randomise the task state in self.data (the robot is already at its initial pose)."""
+
+    @abc.abstractmethod
+    def _local_points(self) -> np.ndarray:
+        """(NUM_POINTS, 3) tracked surface points in the frame of body `self.points_body`."""
+
+    @abc.abstractmethod
+    def _evaluate(self) -> StepResult:
+        """Dense reward of the current state and whether the success condition holds now."""
+
+    def _before_physics(self) -> None:
+        """Hook run before each control step's physics (e.g. external disturbances)."""
+
+    # --- model management ---------------------------------------------------------------------
+
+    def _scene_config(self) -> SceneConfig:
+        return SceneConfig()
+
+    def _activate(self, variant: str) -> None:
+        if variant not in self._compiled:
+            spec = scene_spec(self._scene_config())
+            # Elliptic friction cones with a high impratio stop held objects creeping out of the
+            # torque-limited Allegro grasp (pyramidal cones let them slip slowly).
+            spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+            spec.option.impratio = 10.0
+            self._build_scene(spec, variant)
+            self._compiled[variant] = spec.compile()
+        model = self._compiled[variant]
+        if getattr(self, "variant", None) == variant:
+            return
+        self.variant = variant
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self._qpos_idx = joint_qpos_indices(model)
+        self._dof_idx = joint_dof_indices(model)
+        self._act_idx = actuator_indices(model)
+        self._substeps = control_substeps(model)
+        self._robot_geoms = robot_geom_ids(model)
+        self._tip_sites = np.array([model.site(site_name(t)).id for t in FINGERTIPS])
+        self._palm_body = model.body("palm").id
+        self._on_activate()
+
+    @abc.abstractmethod
+    def _on_activate(self) -> None:
+        """Cache ids of task bodies in the freshly activated model; set `self.points_body`."""
+
+    # --- gymnasium API ------------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        rng = self.np_random
+        self._activate(self._select_variant(rng))
+        mujoco.mj_resetData(self.model, self.data)
+        noise = self.config.init_joint_noise
+        q0 = home_qpos() + rng.uniform(-noise, noise, NUM_JOINTS)
+        limits = joint_limits()
+        q0 = np.clip(q0, limits[:, 0], limits[:, 1])
+        self.data.qpos[self._qpos_idx] = q0
+        self.data.ctrl[self._act_idx] = q0
+        self._initialize_episode(rng)
+        mujoco.mj_forward(self.model, self.data)
+        mujoco.mj_step(self.model, self.data, self.config.settle_steps)
+        self.data.time = 0.0
+        self.elapsed_steps = 0
+        self.success_streak = 0
+        self.succeeded = False
+        result = self._evaluate()
+        return self._observation(), self._info(result)
+
+    def step(self, action: np.ndarray):
+        action = np.clip(np.asarray(action, dtype=np.float64), self.action_space.low, self.action_space.high)
+        if action.shape != (NUM_JOINTS,):
+            raise ValueError(f"action must have shape ({NUM_JOINTS},), got {action.shape}")
+        self.data.ctrl[self._act_idx] = action
+        self._before_physics()
+        mujoco.mj_step(self.model, self.data, self._substeps)
+        self.elapsed_steps += 1
+        result = self._evaluate()
+        self.success_streak = self.success_streak + 1 if result.success_now else 0
+        self.succeeded = self.success_streak >= self.config.success_hold_steps
+        return self._observation(), result.reward, self.succeeded, False, self._info(result)
+
+    def render(self) -> np.ndarray:
+        height, width = self.config.render_size
+        renderer = self._renderer("rgb", height, width)
+        renderer.update_scene(self.data, camera=RENDER_CAMERA)
+        return renderer.render()
+
+    def close(self) -> None:
+        for renderer in self._renderers.values():
+            renderer.close()
+        self._renderers.clear()
+
+    # --- observations -------------------------------------------------------------------------
+
+    def point_cloud(self) -> np.ndarray:
+        """(NUM_POINTS, 3) tracked points in the robot base (= world) frame."""
+        body = self.points_body
+        rotation = self.data.xmat[body].reshape(3, 3)
+        return self._local_points() @ rotation.T + self.data.xpos[body]
+
+    def joint_positions(self) -> np.ndarray:
+        return self.data.qpos[self._qpos_idx].copy()
+
+    def palm_position(self) -> np.ndarray:
+        """World position of the palm body origin (the IK frame of the experts)."""
+        return self.data.xpos[self._palm_body].copy()
+
+    def fingertip_positions(self) -> np.ndarray:
+        return self.data.site_xpos[self._tip_sites].copy()
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        space = self.observation_space[ENV_AGENT_POS]
+        points = self.point_cloud().astype(np.float32)
+        obs = {
+            ENV_AGENT_POS: np.clip(self.joint_positions(), space.low, space.high).astype(np.float32),
+            ENV_POINTCLOUD: points,
+            ENV_ENVIRONMENT_STATE: points.reshape(-1),
+        }
+        if self.config.obs_type == "pointcloud_pixels":
+            obs["pixels"] = self._depth_image()
+        return obs
+
+    def _depth_image(self) -> np.ndarray:
+        size = self.config.depth_size
+        renderer = self._renderer("depth", size, size)
+        renderer.update_scene(self.data, camera=RENDER_CAMERA)
+        depth = renderer.render()
+        near, far = DEPTH_RANGE
+        scaled = np.clip((depth - near) / (far - near), 0.0, 1.0)
+        return (scaled * 255).astype(np.uint8)[..., None]
+
+    def _renderer(self, kind: str, height: int, width: int) -> mujoco.Renderer:
+        key = (self.variant, kind)
+        if key not in self._renderers:
+            renderer = mujoco.Renderer(self.model, height, width)
+            if kind == "depth":
+                renderer.enable_depth_rendering()
+            self._renderers[key] = renderer
+        return self._renderers[key]
+
+    def _info(self, result: StepResult) -> dict[str, Any]:
+        return {"is_success": bool(self.succeeded), "variant": self.variant, **result.terms}
+
+    # --- helpers shared by the tasks ----------------------------------------------------------
+
+    def robot_contacts(self, geom: int) -> np.ndarray:
+        """Robot geom ids touching `geom` in the current state."""
+        contacts = self.data.contact
+        pairs = np.stack([contacts.geom1, contacts.geom2], axis=1)[: self.data.ncon]
+        hits = pairs[(pairs == geom).any(axis=1)]
+        others = hits[hits != geom]
+        return others[np.isin(others, self._robot_geoms)]
+
+    def geoms_touch(self, geom_a: int, geom_b: int) -> bool:
+        contacts = self.data.contact
+        g1, g2 = contacts.geom1[: self.data.ncon], contacts.geom2[: self.data.ncon]
+        return bool(np.any(((g1 == geom_a) & (g2 == geom_b)) | ((g1 == geom_b) & (g2 == geom_a))))
+
+    def joint_velocity_penalty(self) -> float:
+        qvel = self.data.qvel[self._dof_idx]
+        return float(np.sum(qvel**2))

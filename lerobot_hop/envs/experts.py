@@ -1,0 +1,144 @@
+"""Privileged scripted experts: the few-demo data source for BC finetuning.
+
+Each expert reads the simulator state (object pose, handle pose) that a policy never sees, plans a
+short sequence of palm waypoints and hand postures, and tracks it with arm IK on the robot's
+pinocchio model. Segments are resolved lazily, when they start, so later waypoints can depend on
+what happened (e.g. where the object ended up in the hand).
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from lerobot_hop.envs.base import HopTaskEnv
+from lerobot_hop.envs.grasp_lift import GraspLiftEnv
+from lerobot_hop.envs.ik import ArmIK
+from lerobot_hop.robot import home_qpos
+
+# Hand postures (16 joints: ff, mf, rf, th x 4). The thumb is opposed under the palm throughout.
+HAND_OPEN = np.array([0.0, 0.3, 0.2, 0.2] * 3 + [1.396, 0.9, 0.3, 0.3])
+HAND_GRASP = np.array([0.0, 1.6, 1.0, 0.8] * 3 + [1.396, 0.9, 0.9, 1.0])
+# Rim grasp for wide, flat objects (the bowl): fingers straight down outside the far rim, thumb
+# swung out of the way, then fingers curl under the lip while the thumb presses on the top.
+HAND_RIM_OPEN = np.array([0.0, 1.4, 0.1, 0.1] * 3 + [0.6, 0.2, 0.2, 0.2])
+HAND_RIM_GRASP = np.array([0.0, 1.5, 0.5, 0.9] * 3 + [1.396, 0.9, 0.6, 0.6])
+HAND_HOOK = np.array([0.0, 1.2, 1.4, 1.2] * 3 + [0.6, 0.2, 0.2, 0.2])
+HAND_FLAT = np.array([0.0, 0.1, 0.1, 0.1] * 3 + [0.6, 0.2, 0.2, 0.2])
+
+Target = np.ndarray | Callable[[HopTaskEnv], np.ndarray]
+
+
+@dataclass
+class Segment:
+    """Move the palm to `position` (world) and the hand to `hand` over `steps` control steps."""
+
+    position: Target
+    hand: np.ndarray
+    steps: int
+
+
+def palm_down_rotation(forward: np.ndarray) -> np.ndarray:
+    """Palm facing down (palm normal x_p = -z), fingers pointing along the horizontal `forward`."""
+    z_axis = np.array([forward[0], forward[1], 0.0])
+    z_axis /= np.linalg.norm(z_axis)
+    x_axis = np.array([0.0, 0.0, -1.0])
+    return np.stack([x_axis, np.cross(z_axis, x_axis), z_axis], axis=1)
+
+
+class ScriptedExpert(abc.ABC):
+    """Tracks a list of segments with IK; holds the last waypoint once the plan is exhausted."""
+
+    def __init__(self):
+        self.ik = ArmIK(rest=home_qpos())
+
+    @abc.abstractmethod
+    def plan(self, env: HopTaskEnv) -> tuple[np.ndarray, list[Segment]]:
+        """(palm rotation, segments) for the episode that env has just reset into."""
+
+    def reset(self, env: HopTaskEnv) -> None:
+        self.rotation, self.segments = self.plan(env)
+        self.command = env.joint_positions()
+        pose = self.ik.pose(self.command)
+        self.position, self.hand = pose[:3, 3].copy(), self.command[7:].copy()
+        self.index, self.step_in_segment = 0, 0
+        self._start: tuple[np.ndarray, np.ndarray] = (self.position, self.hand)
+        self._goal: tuple[np.ndarray, np.ndarray] | None = None
+
+    def act(self, env: HopTaskEnv) -> np.ndarray:
+        if self.index < len(self.segments):
+            segment = self.segments[self.index]
+            if self._goal is None:
+                target = segment.position(env) if callable(segment.position) else segment.position
+                self._start, self._goal = (self.position, self.hand), (np.asarray(target), segment.hand)
+            self.step_in_segment += 1
+            alpha = self.step_in_segment / segment.steps
+            self.position = self._start[0] + alpha * (self._goal[0] - self._start[0])
+            self.hand = self._start[1] + alpha * (self._goal[1] - self._start[1])
+            if self.step_in_segment >= segment.steps:
+                self.index, self.step_in_segment, self._goal = self.index + 1, 0, None
+        target = np.eye(4)
+        target[:3, :3], target[:3, 3] = self.rotation, self.position
+        self.command = self.ik.solve(self.command, target, iterations=10)
+        self.command[7:] = self.hand
+        return self.command.astype(np.float32)
+
+
+class GraspLiftExpert(ScriptedExpert):
+    """Top-down grasp, thumb on the near side and fingers on the far side, then lift to the goal.
+
+    Objects wider than the hand's squeeze (the bowl) get a rim grasp instead: fingers hook under
+    the far rim and the thumb clamps the top.
+    """
+
+    clearance = 0.02  # palm face above the object's top
+    min_palm_height = 0.13  # the opposed thumb reaches ~0.12 m below the palm origin
+    thumb_offset = -0.035  # palm-frame z of the thumb's inner surface (fingers point along +z)
+    max_squeeze_half_width = 0.065
+    rim_finger_offset = -0.007  # palm origin to fingers' inner face, minus a 1 cm gap to the rim
+    rim_palm_height = 0.15  # fingertips ~1.5 cm above the table
+
+    def grasp_frame(self, env: GraspLiftEnv) -> tuple[np.ndarray, np.ndarray, bool]:
+        """Palm rotation and position at the grasp, and whether it is a rim grasp."""
+        centre = env.object_centre()
+        points = env.point_cloud()
+        radial = centre[:2] / np.linalg.norm(centre[:2])
+        _, rotation = env.object_pose()
+        # squeeze across a footprint principal axis (box faces), whichever is closest to radial
+        axes = [
+            rotation[:2, :2] @ a[:2] for a in (env.geometry.model.minor_axis, env.geometry.model.major_axis)
+        ]
+        candidates = [a / np.linalg.norm(a) for a in axes] + [-a / np.linalg.norm(a) for a in axes]
+        forward = np.array([*max(candidates, key=lambda a: float(a @ radial)), 0.0])
+        along = (points - centre) @ forward
+        half_width = float(np.ptp(along)) / 2
+        rim = half_width > self.max_squeeze_half_width
+        if rim:
+            position = np.array([centre[0], centre[1], self.rim_palm_height]) + forward * (
+                float(along.max()) + self.rim_finger_offset
+            )
+        else:
+            height = max(float(points[:, 2].max()) + self.clearance, self.min_palm_height)
+            axis_offset = self.thumb_offset + half_width  # object axis in front of the thumb
+            position = np.array([centre[0], centre[1], height]) - forward * axis_offset
+        return palm_down_rotation(forward), position, rim
+
+    def lift_target(self, env: GraspLiftEnv) -> np.ndarray:
+        """Palm position that brings the object, where it sits in the hand now, to the goal."""
+        return env.goal - (env.object_centre() - env.palm_position())
+
+    def plan(self, env: GraspLiftEnv) -> tuple[np.ndarray, list[Segment]]:
+        rotation, grasp, rim = self.grasp_frame(env)
+        open_hand, closed_hand = (HAND_RIM_OPEN, HAND_RIM_GRASP) if rim else (HAND_OPEN, HAND_GRASP)
+        above = grasp + np.array([0.0, 0.0, 0.12])
+        return rotation, [
+            Segment(above, open_hand, 30),
+            Segment(grasp, open_hand, 25),
+            Segment(grasp, closed_hand, 25),
+            Segment(grasp + np.array([0.0, 0.0, 0.03]), closed_hand, 10),
+            Segment(self.lift_target, closed_hand, 50),
+            Segment(self.lift_target, closed_hand, 20),
+        ]

@@ -1,0 +1,81 @@
+"""Arm inverse kinematics for the scripted experts: damped least squares on a hand frame's pose.
+
+The pinocchio model is parsed from the same MJCF MuJoCo simulates, so a solved joint vector puts
+the simulated hand where the expert planned it. Only the 7 arm joints move; the hand joints are
+carried through because the palm frame does not depend on them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from lerobot_hop.robot import ARM_JOINTS, joint_limits, load_pinocchio_model
+
+NUM_ARM = len(ARM_JOINTS)
+
+
+class ArmIK:
+    """Solves q_arm so that `frame` reaches a 4x4 world pose; warm-started from the previous answer."""
+
+    def __init__(
+        self,
+        frame: str = "palm",
+        damping: float = 1e-3,
+        rotation_weight: float = 0.3,
+        rest: np.ndarray | None = None,
+        rest_gain: float = 0.05,
+    ):
+        self.model = load_pinocchio_model()
+        self.data = self.model.createData()
+        self.frame = self.model.getFrameId(frame)
+        self.damping = damping
+        self.weights = np.array([1.0, 1.0, 1.0, rotation_weight, rotation_weight, rotation_weight])
+        self.limits = joint_limits()[:NUM_ARM]
+        # Redundancy (7 joints, 6 constraints) is resolved toward a rest posture, which keeps
+        # consecutive solutions on one smooth branch instead of wandering through the null space.
+        self.rest = None if rest is None else np.asarray(rest, dtype=np.float64)[:NUM_ARM]
+        self.rest_gain = rest_gain
+
+    def pose(self, q: np.ndarray) -> np.ndarray:
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.frame].homogeneous.copy()
+
+    def solve(
+        self, q: np.ndarray, target: np.ndarray, iterations: int = 30, tolerance: float = 1e-4
+    ) -> np.ndarray:
+        """Joint vector (23,) equal to q except for the arm joints, which reach `target`."""
+        q = np.array(q, dtype=np.float64)
+        goal = pin.SE3(
+            np.asarray(target[:3, :3], dtype=np.float64), np.asarray(target[:3, 3], dtype=np.float64)
+        )
+        for _ in range(iterations):
+            pin.framesForwardKinematics(self.model, self.data, q)
+            current = self.data.oMf[self.frame]
+            # world-aligned error at the frame origin: translation, then rotation vector
+            rotation = current.rotation
+            error = np.concatenate(
+                [goal.translation - current.translation, rotation @ pin.log3(rotation.T @ goal.rotation)]
+            )
+            error *= self.weights
+            if np.linalg.norm(error) < tolerance:
+                break
+            jacobian = (
+                pin.computeFrameJacobian(
+                    self.model, self.data, q, self.frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+                )[:, :NUM_ARM]
+                * self.weights[:, None]
+            )
+            pseudo_inverse = jacobian.T @ np.linalg.inv(jacobian @ jacobian.T + self.damping * np.eye(6))
+            step = pseudo_inverse @ error
+            if self.rest is not None:
+                step += (np.eye(NUM_ARM) - pseudo_inverse @ jacobian) @ (
+                    self.rest_gain * (self.rest - q[:NUM_ARM])
+                )
+            q[:NUM_ARM] = np.clip(
+                q[:NUM_ARM] + np.clip(step, -0.2, 0.2), self.limits[:, 0], self.limits[:, 1]
+            )
+        return q
+
+    def position_error(self, q: np.ndarray, target: np.ndarray) -> float:
+        return float(np.linalg.norm(self.pose(q)[:3, 3] - target[:3, 3]))
