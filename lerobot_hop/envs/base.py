@@ -35,7 +35,9 @@ from lerobot_hop.robot import (
 )
 
 OBS_TYPES = ("pointcloud", "pointcloud_pixels")
-RENDER_CAMERA = "front"
+RENDER_CAMERA = "task_view"  # oblique view from the robot's front right; sees over the cabinet
+RENDER_CAMERA_POS = np.array([1.3, -0.8, 0.8])
+RENDER_CAMERA_TARGET = np.array([0.6, 0.0, 0.1])
 DEPTH_RANGE = (0.3, 2.5)  # metres mapped onto the uint8 depth image
 
 
@@ -127,6 +129,11 @@ class HopTaskEnv(gym.Env, abc.ABC):
             spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
             spec.option.impratio = 10.0
             self._build_scene(spec, variant)
+            spec.worldbody.add_camera(
+                name=RENDER_CAMERA,
+                pos=RENDER_CAMERA_POS,
+                xyaxes=_look_at(RENDER_CAMERA_POS, RENDER_CAMERA_TARGET),
+            )
             self._compiled[variant] = spec.compile()
         model = self._compiled[variant]
         if getattr(self, "variant", None) == variant:
@@ -263,3 +270,11 @@ class HopTaskEnv(gym.Env, abc.ABC):
     def joint_velocity_penalty(self) -> float:
         qvel = self.data.qvel[self._dof_idx]
         return float(np.sum(qvel**2))
+
+
+def _look_at(position: np.ndarray, target: np.ndarray) -> list[float]:
+    """MJCF `xyaxes` of a camera at `position` looking at `target`, with z up in the image."""
+    forward = (target - position) / np.linalg.norm(target - position)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    return [*right, *np.cross(right, forward)]

@@ -17,17 +17,18 @@ import numpy as np
 from lerobot_hop.envs.base import HopTaskEnv
 from lerobot_hop.envs.grasp_lift import GraspLiftEnv
 from lerobot_hop.envs.ik import ArmIK
+from lerobot_hop.envs.lift_throw import LiftThrowEnv
+from lerobot_hop.envs.open_cabinet import OpenCabinetEnv
 from lerobot_hop.robot import home_qpos
 
 # Hand postures (16 joints: ff, mf, rf, th x 4). The thumb is opposed under the palm throughout.
 HAND_OPEN = np.array([0.0, 0.3, 0.2, 0.2] * 3 + [1.396, 0.9, 0.3, 0.3])
 HAND_GRASP = np.array([0.0, 1.6, 1.0, 0.8] * 3 + [1.396, 0.9, 0.9, 1.0])
-# Rim grasp for wide, flat objects (the bowl): fingers straight down outside the far rim, thumb
-# swung out of the way, then fingers curl under the lip while the thumb presses on the top.
-HAND_RIM_OPEN = np.array([0.0, 1.4, 0.1, 0.1] * 3 + [0.6, 0.2, 0.2, 0.2])
+# Fingers straight down, thumb swung aside: the rim grasp's and the drawer hook's approach posture.
+HAND_FINGERS_DOWN = np.array([0.0, 1.4, 0.1, 0.1] * 3 + [0.6, 0.2, 0.2, 0.2])
+# Rim grasp for wide, flat objects (the bowl): fingers curl under the lip, the thumb clamps the top.
 HAND_RIM_GRASP = np.array([0.0, 1.5, 0.5, 0.9] * 3 + [1.396, 0.9, 0.6, 0.6])
-HAND_HOOK = np.array([0.0, 1.2, 1.4, 1.2] * 3 + [0.6, 0.2, 0.2, 0.2])
-HAND_FLAT = np.array([0.0, 0.1, 0.1, 0.1] * 3 + [0.6, 0.2, 0.2, 0.2])
+HAND_HOOK = np.array([0.0, 1.5, 1.3, 1.2] * 3 + [0.6, 0.2, 0.2, 0.2])
 
 Target = np.ndarray | Callable[[HopTaskEnv], np.ndarray]
 
@@ -132,7 +133,7 @@ class GraspLiftExpert(ScriptedExpert):
 
     def plan(self, env: GraspLiftEnv) -> tuple[np.ndarray, list[Segment]]:
         rotation, grasp, rim = self.grasp_frame(env)
-        open_hand, closed_hand = (HAND_RIM_OPEN, HAND_RIM_GRASP) if rim else (HAND_OPEN, HAND_GRASP)
+        open_hand, closed_hand = (HAND_FINGERS_DOWN, HAND_RIM_GRASP) if rim else (HAND_OPEN, HAND_GRASP)
         above = grasp + np.array([0.0, 0.0, 0.12])
         return rotation, [
             Segment(above, open_hand, 30),
@@ -141,4 +142,62 @@ class GraspLiftExpert(ScriptedExpert):
             Segment(grasp + np.array([0.0, 0.0, 0.03]), closed_hand, 10),
             Segment(self.lift_target, closed_hand, 50),
             Segment(self.lift_target, closed_hand, 20),
+        ]
+
+
+class LiftThrowExpert(GraspLiftExpert):
+    """Grasp & lift, swing toward the bucket and let go on the way so the object flies in."""
+
+    carry_height = 0.30  # object centre height while carrying
+    release_lead = 0.10  # open the hand this far (m) before the palm is over the bucket
+
+    def over_bucket(self, env: LiftThrowEnv, lead: float) -> Callable[[HopTaskEnv], np.ndarray]:
+        def target(env: LiftThrowEnv) -> np.ndarray:
+            in_hand = env.object_centre() - env.palm_position()
+            aim = env.bucket_centre + np.array([0.0, 0.0, self.carry_height])
+            start = env.object_centre()
+            direction = (aim - start) * np.array([1.0, 1.0, 0.0])
+            direction /= max(np.linalg.norm(direction), 1e-6)
+            return aim - in_hand - lead * direction
+
+        return target
+
+    def plan(self, env: LiftThrowEnv) -> tuple[np.ndarray, list[Segment]]:
+        rotation, segments = super().plan(env)
+        closed_hand = segments[2].hand
+        open_hand = segments[0].hand
+        return rotation, [
+            *segments[:4],
+            Segment(self.carry_target, closed_hand, 30),
+            Segment(self.over_bucket(env, self.release_lead), closed_hand, 25),
+            Segment(self.over_bucket(env, -0.05), open_hand, 8),
+            Segment(self.over_bucket(env, -0.05), open_hand, 30),
+        ]
+
+    def carry_target(self, env: LiftThrowEnv) -> np.ndarray:
+        """Straight up from where the object was grasped, to carry height."""
+        centre = env.object_centre()
+        return env.palm_position() + np.array([0.0, 0.0, self.carry_height - centre[2]])
+
+
+class OpenCabinetExpert(ScriptedExpert):
+    """Fingers down behind the handle bar, curl into a hook, pull the drawer out."""
+
+    finger_offset = 0.027  # palm-frame z of the straight-down fingers' centre line
+    hook_depth = 0.107  # palm origin above the bar: the bar sits between the DIP joints and tips
+    pull_fraction = 0.95
+
+    def plan(self, env: OpenCabinetEnv) -> tuple[np.ndarray, list[Segment]]:
+        cfg = env.config
+        forward = np.array([1.0, 0.0, 0.0])
+        handle = env.handle_position()
+        gap_centre = handle + forward * (cfg.handle_standoff + cfg.handle_radius) / 2
+        hook = gap_centre - forward * self.finger_offset + np.array([0.0, 0.0, self.hook_depth])
+        pulled = hook - forward * (cfg.travel * self.pull_fraction)
+        return palm_down_rotation(forward), [
+            Segment(hook + np.array([0.0, 0.0, 0.12]), HAND_FINGERS_DOWN, 30),
+            Segment(hook, HAND_FINGERS_DOWN, 25),
+            Segment(hook, HAND_HOOK, 15),
+            Segment(pulled, HAND_HOOK, 80),
+            Segment(pulled, HAND_HOOK, 20),
         ]

@@ -31,7 +31,7 @@ class OpenCabinetConfig(TaskConfig):
     drawer_bottom: float = 0.06  # height of the drawer's underside above the table
     handle_length: float = 0.16
     handle_radius: float = 0.01
-    handle_standoff: float = 0.055  # handle axis to drawer front
+    handle_standoff: float = 0.065  # handle axis to drawer front
     slide_damping: float = 10.0
     slide_friction: float = 2.0  # N
     # reward weights
@@ -81,14 +81,14 @@ class OpenCabinetEnv(HopTaskEnv):
         plate(
             cabinet,
             "cabinet_top",
-            [depth / 2, 0, inner_h + wall],
+            [depth / 2 + wall, 0, inner_h + wall],
             [depth / 2 + wall, inner_w + 2 * wall, wall],
             wood,
         )
         plate(
             cabinet,
             "cabinet_base",
-            [depth / 2, 0, -inner_h - wall],
+            [depth / 2 + wall, 0, -inner_h - wall],
             [depth / 2 + wall, inner_w + 2 * wall, wall],
             wood,
         )
@@ -96,7 +96,7 @@ class OpenCabinetEnv(HopTaskEnv):
             plate(
                 cabinet,
                 f"cabinet_{side}",
-                [depth / 2, sign * (inner_w + wall), 0],
+                [depth / 2 + wall, sign * (inner_w + wall), 0],
                 [depth / 2 + wall, wall, inner_h],
                 wood,
             )
