@@ -137,7 +137,9 @@ class HandObjectClip:
             raise ClipError(self.clip_id, f"{name} is not an array: {error}") from None
         if raw.dtype.kind not in "iuf":
             raise ClipError(self.clip_id, f"{name} must be numeric, got dtype {raw.dtype}")
-        expected = "(" + ", ".join("*" if s is None else str(s) for s in shape) + ")"
+        expected = (
+            "(" + ", ".join("*" if s is None else str(s) for s in shape) + ("," * (len(shape) == 1)) + ")"
+        )
         if raw.ndim != len(shape) or any(
             s is not None and s != n for s, n in zip(shape, raw.shape, strict=True)
         ):

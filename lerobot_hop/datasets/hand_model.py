@@ -72,7 +72,7 @@ class HandShape:
 def _planar_chain(base: np.ndarray, d: np.ndarray, w: np.ndarray, lengths: np.ndarray, angles: np.ndarray):
     """Joints of a chain starting at base, bending in the plane (d, w): (..., len(lengths), 3)."""
     cumulative = np.cumsum(angles, axis=-1)
-    steps = lengths * (
+    steps = lengths[:, None] * (
         np.cos(cumulative)[..., None] * d[..., None, :] + np.sin(cumulative)[..., None] * w[..., None, :]
     )
     return base[..., None, :] + np.cumsum(steps, axis=-2)

@@ -1,0 +1,126 @@
+"""Retargeted trajectories -> a LeRobotDataset (v3, LeRobot's own writer), its card, the Hub.
+
+Frame j of an episode pairs the observation at control step j (simulated joint state φ[j], object
+point cloud) with the action sent next (the servo targets of step j+1), so a T-step trajectory
+gives T-1 frames. Provenance (source clip, attempt seed, tracking error) is kept per episode in
+`meta/hop_provenance.parquet`, every attempt's metrics (kept or not) in `meta/hop_attempts.parquet`;
+both travel with the dataset to the Hub.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from lerobot_hop.features import (
+    ACTION,
+    ENVIRONMENT_STATE,
+    FPS,
+    POINTCLOUD,
+    ROBOT_TYPE,
+    STATE,
+    dataset_features,
+)
+
+PROVENANCE_FILE = "meta/hop_provenance.parquet"
+ATTEMPTS_FILE = "meta/hop_attempts.parquet"
+CARD_TAGS = ["hop", "retargeting", "dexterous-manipulation", "xarm7", "allegro"]
+
+
+@dataclass
+class Episode:
+    """One kept trajectory: per control step arrays (T, ...) and where it came from."""
+
+    states: np.ndarray  # (T, 23) simulated joint states φ[k]
+    actions: np.ndarray  # (T, 23) servo targets sent at step k
+    pointclouds: np.ndarray  # (T, P, 3) object points, robot base frame
+    task: str
+    provenance: dict
+
+
+def write_dataset(
+    episodes: Iterable[Episode],
+    root: str | Path,
+    repo_id: str,
+    attempts: pd.DataFrame | None = None,
+    description: str = "",
+    license: str = "apache-2.0",
+) -> Path:
+    """Write all episodes to a new dataset at `root` and return it.
+
+    The dataset is built beside `root` and renamed into place at the end, so `root` never holds a
+    half-written dataset: an interrupted export leaves the old one (or none) and can be rerun.
+    """
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from lerobot.datasets.utils import create_lerobot_dataset_card
+
+    root = Path(root)
+    staging = root.with_name(root.name + ".partial")
+    shutil.rmtree(staging, ignore_errors=True)
+    dataset = None
+    provenance = []
+    for episode in episodes:
+        if dataset is None:
+            num_points = episode.pointclouds.shape[1]
+            dataset = LeRobotDataset.create(
+                repo_id, FPS, dataset_features(num_points), root=staging, robot_type=ROBOT_TYPE, use_videos=False
+            )
+        states = episode.states.astype(np.float32)
+        actions = episode.actions.astype(np.float32)
+        clouds = episode.pointclouds.astype(np.float32)
+        for j in range(len(states) - 1):
+            dataset.add_frame(
+                {
+                    STATE: states[j],
+                    ACTION: actions[j + 1],
+                    POINTCLOUD: clouds[j],
+                    ENVIRONMENT_STATE: clouds[j].reshape(-1),
+                    "task": episode.task,
+                }
+            )
+        dataset.save_episode()
+        provenance.append({"episode_index": len(provenance), "task": episode.task, **episode.provenance})
+    if dataset is None:
+        raise ValueError("no episodes to export")
+    dataset.finalize()
+    pd.DataFrame(provenance).to_parquet(staging / PROVENANCE_FILE, index=False)
+    if attempts is not None:
+        attempts.to_parquet(staging / ATTEMPTS_FILE, index=False)
+    card = create_lerobot_dataset_card(
+        tags=CARD_TAGS,
+        dataset_info=dataset.meta.info,
+        license=license,
+        repo_id=repo_id,
+        dataset_description=description,
+    )
+    card.save(staging / "README.md")
+    if root.exists():
+        shutil.rmtree(root)
+    os.replace(staging, root)
+    return root
+
+
+def load_provenance(root: str | Path) -> pd.DataFrame:
+    return pd.read_parquet(Path(root) / PROVENANCE_FILE)
+
+
+def push_dataset(root: str | Path, repo_id: str, private: bool = False, license: str = "apache-2.0") -> None:
+    """Upload with LeRobot's `push_to_hub` (repo creation, files, card, version tag).
+
+    The Hub address comes from `HF_ENDPOINT` (huggingface_hub reads it at import), so a mirror
+    works by setting that variable; `private` makes a new repository private.
+    """
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    description = (Path(root) / "README.md").read_text().split("## Dataset Description", 1)[-1]
+    description = description.split("- **Homepage:**", 1)[0].strip()
+    dataset = LeRobotDataset(repo_id, root=root)
+    dataset.push_to_hub(
+        tags=CARD_TAGS, license=license, private=private, push_videos=False, dataset_description=description
+    )

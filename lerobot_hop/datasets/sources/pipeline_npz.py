@@ -1,0 +1,141 @@
+"""The generic .npz for outputs of video pipelines (e.g. HaMeR hands + MCC-HO objects).
+
+Schema ``hop-pipeline/1`` (documented in the README, section "Hand-object clips"):
+
+required  keypoints      (T, 21, 3) hand keypoints, OpenPose/MANO order, metres (see units)
+          timestamps (T,) seconds, or fps (scalar)
+          object_points  (N, 3) object surface points in the object frame, with object_pose
+                         (T, 4, 4) frame-from-object; or (T, N, 3) the same N points per frame
+                         (point i is the same surface point in every frame): poses are fitted
+optional  valid          (T,) bool, False where the pipeline found no hand (interpolated)
+          frame          "camera" (OpenCV: x right, y down, z forward; default) or "world" (z up)
+          camera_to_world (4, 4) for frame="camera"; without it the camera is assumed upright
+          units          "m" (default) or "mm"
+          joint_order    "openpose" (default, = MANO order here) or "mano_native" (HO-3D order)
+          side           "right" (default) or "left"
+          dataset, sequence_id, object_name, licence   strings for provenance
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_hop.datasets.clip import ClipError, ClipSource, HandObjectClip, Table
+from lerobot_hop.datasets.interpolate import fill_gaps
+from lerobot_hop.datasets.sources._common import homogeneous
+from lerobot_hop.datasets.sources.ho3d import HO3D_TO_MANO
+from lerobot_hop.datasets.sources.placement import (
+    DEFAULT_TABLE,
+    place_on_table,
+    transform_clip,
+    world_from_camera_up,
+)
+
+PIPELINE_SCHEMA = "hop-pipeline/1"
+
+
+def fit_rigid(reference: np.ndarray, observed: np.ndarray) -> np.ndarray:
+    """Least-squares rigid transforms (T, 4, 4) taking reference points (N, 3) onto observed (T, N, 3)
+    (Kabsch, without scaling)."""
+    ref_c = reference.mean(axis=0)
+    obs_c = observed.mean(axis=1)
+    h = np.einsum("ni,tnj->tij", reference - ref_c, observed - obs_c[:, None])
+    u, _, vt = np.linalg.svd(h)
+    d = np.sign(np.linalg.det(np.einsum("tij,tjk->tik", u, vt)))
+    fix = np.tile(np.eye(3), (len(observed), 1, 1))
+    fix[:, 2, 2] = d
+    rot = np.einsum("tji,tjk,tlk->til", vt, fix, u)  # V diag(1,1,d) U^T
+    return homogeneous(rot, obs_c - np.einsum("tij,j->ti", rot, ref_c))
+
+
+def _text(data, key: str, default: str) -> str:
+    return str(data[key]) if key in data else default
+
+
+def load_pipeline_npz(
+    path: str | Path, table: Table | None = DEFAULT_TABLE, target_xy: tuple[float, float] | None = None
+) -> HandObjectClip:
+    """A clip from a ``hop-pipeline/1`` file; camera-frame results are made z-up and put on the table."""
+    path = Path(path)
+    clip_id = f"npz/{path.stem}"
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            data = {k: f[k] for k in f.files}
+    except (OSError, ValueError, EOFError) as error:
+        raise ClipError(clip_id, f"cannot read {path}: {error}") from None
+    for key in ("keypoints", "object_points"):
+        if key not in data:
+            raise ClipError(clip_id, f"missing required array {key!r}")
+    try:
+        keypoints = np.asarray(data["keypoints"], dtype=np.float64)
+        points = np.asarray(data["object_points"], dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ClipError(clip_id, "keypoints and object_points must be numeric arrays") from None
+    if keypoints.ndim != 3 or keypoints.shape[1:] != (21, 3):
+        raise ClipError(clip_id, f"keypoints must have shape (T, 21, 3), got {keypoints.shape}")
+    t = len(keypoints)
+    units = _text(data, "units", "m")
+    if units not in ("m", "mm"):
+        raise ClipError(clip_id, f"units must be 'm' or 'mm', got {units!r}")
+    scale = 0.001 if units == "mm" else 1.0
+    keypoints = keypoints * scale
+    order = _text(data, "joint_order", "openpose")
+    if order == "mano_native":
+        keypoints = keypoints[:, HO3D_TO_MANO]
+    elif order != "openpose":
+        raise ClipError(clip_id, f"joint_order must be 'openpose' or 'mano_native', got {order!r}")
+    if "timestamps" in data:
+        timestamps = data["timestamps"]
+    elif "fps" in data and np.ndim(data["fps"]) == 0 and float(data["fps"]) > 0:
+        timestamps = np.arange(t) / float(data["fps"])
+    else:
+        raise ClipError(clip_id, "needs timestamps (T,) or a positive scalar fps")
+    if "valid" in data:
+        valid = np.asarray(data["valid"]).astype(bool).reshape(-1)
+        if valid.shape != (t,) or not valid.any():
+            raise ClipError(clip_id, "valid must be (T,) with at least one True")
+        keypoints = fill_gaps(keypoints, valid)
+    if points.ndim == 3:
+        if points.shape[0] != t or points.shape[2] != 3:
+            raise ClipError(clip_id, f"per-frame object_points must be (T, N, 3), got {points.shape}")
+        points = points * scale
+        reference = points[0] - points[0].mean(axis=0)
+        pose = fit_rigid(reference, points)
+        points = reference
+    elif "object_pose" in data:
+        pose = np.asarray(data["object_pose"], dtype=np.float64).copy()
+        if pose.shape != (t, 4, 4):
+            raise ClipError(clip_id, f"object_pose must be (T, 4, 4), got {pose.shape}")
+        points = points * scale
+        pose[:, :3, 3] *= scale
+    else:
+        raise ClipError(clip_id, "object_points (N, 3) needs object_pose (T, 4, 4); or give (T, N, 3) points")
+    clip = HandObjectClip(
+        keypoints=keypoints,
+        timestamps=timestamps,
+        object_points=points,
+        object_pose=pose,
+        side=_text(data, "side", "right"),
+        source=ClipSource(
+            dataset=_text(data, "dataset", "pipeline"),
+            sequence_id=_text(data, "sequence_id", path.stem),
+            object_name=_text(data, "object_name", "unknown"),
+            licence=_text(data, "licence", "unknown (user-provided video)"),
+        ),
+    )
+    frame = _text(data, "frame", "camera")
+    if frame == "world":
+        return clip if table is None else place_on_table(clip, table, target_xy, rest="lowest")
+    if frame != "camera":
+        raise ClipError(clip_id, f"frame must be 'camera' or 'world', got {frame!r}")
+    world = (
+        np.asarray(data["camera_to_world"], dtype=float)
+        if "camera_to_world" in data
+        else world_from_camera_up()
+    )
+    if world.shape != (4, 4):
+        raise ClipError(clip_id, f"camera_to_world must be 4x4, got {world.shape}")
+    clip = transform_clip(clip, world)
+    return clip if table is None else place_on_table(clip, table, target_xy, rest="lowest")

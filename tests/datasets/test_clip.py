@@ -1,0 +1,136 @@
+"""The clip data model: storage, resampling, mirroring and validation errors."""
+
+import numpy as np
+import pytest
+from dataset_helpers import box_points, hand_trajectory, object_trajectory
+from scipy.spatial.transform import Rotation
+
+from lerobot_hop.datasets import ClipError, ClipSource, HandObjectClip, Table
+
+
+def make_clip(t: int = 45, fps: float = 30.0, **overrides) -> HandObjectClip:
+    fields = dict(
+        keypoints=hand_trajectory(t, fps=fps),
+        timestamps=np.arange(t) / fps,
+        object_points=box_points(),
+        object_pose=object_trajectory(t, fps=fps),
+        source=ClipSource("test", "seq-1", "box", "CC0"),
+        table=Table(),
+    )
+    fields.update(overrides)
+    return HandObjectClip(**fields)
+
+
+def test_save_load_round_trip(tmp_path):
+    faces = np.array([[0, 1, 2], [1, 2, 3]])
+    clip = make_clip(side="left", object_vertices=box_points(4), object_faces=faces)
+    loaded = HandObjectClip.load(clip.save(tmp_path / "clip.npz"))
+    np.testing.assert_allclose(loaded.keypoints, clip.keypoints, atol=1e-6)
+    np.testing.assert_allclose(loaded.object_points, clip.object_points, atol=1e-6)
+    np.testing.assert_array_equal(loaded.timestamps, clip.timestamps)
+    np.testing.assert_array_equal(loaded.object_pose, clip.object_pose)
+    np.testing.assert_array_equal(loaded.object_faces, faces)
+    assert (loaded.side, loaded.source, loaded.table) == ("left", clip.source, clip.table)
+
+
+def test_load_rejects_other_files(tmp_path):
+    np.savez(tmp_path / "other.npz", keypoints=np.zeros((3, 21, 3)))
+    with pytest.raises(ClipError, match="not a hop-clip/1 file"):
+        HandObjectClip.load(tmp_path / "other.npz")
+    (tmp_path / "junk.npz").write_bytes(b"not a zip")
+    with pytest.raises(ClipError, match="cannot read"):
+        HandObjectClip.load(tmp_path / "junk.npz")
+
+
+def test_resample_to_20hz_interpolates_motion_exactly():
+    clip = make_clip(t=46, fps=30.0)  # 1.5 s
+    out = clip.resample(20.0)
+    assert out.num_frames == 31 and out.fps == pytest.approx(20.0)
+    np.testing.assert_allclose(out.keypoints, hand_trajectory(31, fps=20.0), atol=1e-9)  # linear motion
+    np.testing.assert_allclose(out.object_pose, object_trajectory(31, fps=20.0), atol=1e-9)  # constant spin
+
+
+def test_resample_slerps_rotations_across_irregular_frames():
+    times = np.array([0.0, 0.4, 1.0])
+    pose = np.tile(np.eye(4), (3, 1, 1))
+    pose[:, :3, :3] = Rotation.from_rotvec(times[:, None] * [0.0, 2.0, 0.0]).as_matrix()
+    clip = make_clip(t=3, timestamps=times, keypoints=hand_trajectory(3), object_pose=pose)
+    out = clip.resample(10.0)
+    angles = Rotation.from_matrix(out.object_pose[:, :3, :3]).as_rotvec()[:, 1]
+    np.testing.assert_allclose(angles, 2.0 * np.arange(11) / 10.0, atol=1e-9)
+
+
+def test_mirror_to_right_reflects_scene_and_keeps_contacts():
+    clip = make_clip(side="left", object_vertices=box_points(8), object_faces=np.array([[0, 1, 2]]))
+    right = clip.mirror_to_right()
+    assert right.side == "right" and right.table.center_xy == (0.65, -0.0)
+    np.testing.assert_allclose(right.keypoints[..., 1], -clip.keypoints[..., 1])
+    np.testing.assert_allclose(
+        right.object_points_world(), clip.object_points_world() * [1, -1, 1], atol=1e-12
+    )
+    np.testing.assert_allclose(np.linalg.det(right.object_pose[:, :3, :3]), 1.0)
+    np.testing.assert_allclose(right.hand_object_distance(), clip.hand_object_distance(), atol=1e-12)
+    np.testing.assert_array_equal(right.object_faces, [[2, 1, 0]])
+
+
+def test_object_points_world_matches_pose():
+    clip = make_clip()
+    t = 7
+    expected = clip.object_points @ clip.object_pose[t, :3, :3].T + clip.object_pose[t, :3, 3]
+    np.testing.assert_allclose(clip.object_points_world(t), expected)
+    np.testing.assert_allclose(clip.object_points_world()[t], expected)
+
+
+def test_valid_clip_prepares():
+    out = make_clip().prepare()
+    assert out.fps == pytest.approx(20.0) and out.num_frames == 30
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"keypoints": hand_trajectory(45) * 1000}, "look like millimetres"),
+        ({"keypoints": hand_trajectory(45) * 0.1}, "below"),
+        ({"side": "left"}, "left hand"),
+        ({"object_pose": object_trajectory(45, start=(2.0, 0.0, 0.0))}, "never comes near the hand"),
+    ],
+)
+def test_validate_rejects_unusable_clips(overrides, message):
+    clip = make_clip(**overrides)
+    with pytest.raises(ClipError, match=message) as info:
+        clip.validate()
+    assert info.value.clip_id == "test/seq-1"
+
+
+def test_too_short_after_resampling():
+    clip = make_clip(t=20, fps=30.0)  # 0.63 s -> 13 frames at 20 Hz
+    with pytest.raises(ClipError, match="13 frames at 20 Hz, fewer than 16"):
+        clip.validate()
+    assert make_clip(t=24, fps=30.0).validate()  # 0.77 s -> 16 frames
+
+
+def test_left_hand_mirrored_when_asked():
+    clip = make_clip(side="left")
+    with pytest.raises(ClipError, match="left hand"):
+        clip.prepare()
+    assert clip.prepare(mirror_left=True).side == "right"
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"keypoints": np.full((45, 21, 3), np.nan)}, "NaN or inf"),
+        ({"keypoints": np.zeros((45, 20, 3))}, r"shape \(\*, 21, 3\)"),
+        ({"timestamps": np.zeros(45)}, "strictly increase"),
+        ({"timestamps": np.arange(44) / 30}, r"shape \(45,\)"),
+        ({"object_points": np.zeros((0, 3))}, "empty"),
+        ({"object_pose": np.tile(np.diag([1.0, 1.0, -1.0, 1.0]), (45, 1, 1))}, "not a rotation"),
+        ({"side": "both"}, "side must be"),
+        ({"keypoints": "hand"}, "must be numeric"),
+        ({"object_vertices": np.zeros((3, 3))}, "come together"),
+        ({"object_vertices": np.zeros((3, 3)), "object_faces": np.array([[0, 1, 5]])}, "integer indices"),
+    ],
+)
+def test_construction_rejects_malformed_arrays(overrides, message):
+    with pytest.raises(ClipError, match=message):
+        make_clip(**overrides)
