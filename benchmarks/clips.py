@@ -1,0 +1,40 @@
+"""Synthetic clip generation speed: clips/s from a cold process (object meshes loaded on first use).
+
+.venv/bin/python benchmarks/clips.py [--num 200] [--seed 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+from lerobot_hop.datasets.synthetic import generate_clips
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--num", type=int, default=200)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    start = time.perf_counter()
+    frames = sum(clip.num_frames for clip in generate_clips(args.num, seed=args.seed))
+    cold = time.perf_counter() - start
+    start = time.perf_counter()
+    for clip in generate_clips(args.num, seed=args.seed + 1):
+        clip.prepare()
+    warm = time.perf_counter() - start
+    print(
+        json.dumps(
+            {
+                "clips": args.num,
+                "frames_at_30hz": frames,
+                "clips_per_s_cold": round(args.num / cold, 1),
+                "clips_per_s_warm_with_prepare": round(args.num / warm, 1),
+            }
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
