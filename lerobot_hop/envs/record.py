@@ -1,0 +1,134 @@
+"""Record N successful scripted-expert demos of a task into a LeRobotDataset (the BC finetuning data).
+
+    python -m lerobot_hop.envs.record --env-type hop_grasp_lift --num-demos 15 --root data/gl_demos
+
+Episodes are buffered and written only if the expert succeeded, so the dataset holds exactly N
+successful demos with the pretraining dataset's features (`lerobot_hop.features.dataset_features`).
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+from pathlib import Path
+
+import gymnasium as gym
+from tqdm import tqdm
+
+from lerobot_hop.envs.configs import EPISODE_LENGTH, GYM_TASKS, gym_id
+from lerobot_hop.envs.experts import GraspLiftExpert, LiftThrowExpert, OpenCabinetExpert, ScriptedExpert
+from lerobot_hop.features import (
+    ACTION,
+    ENV_AGENT_POS,
+    ENV_ENVIRONMENT_STATE,
+    ENV_POINTCLOUD,
+    ENVIRONMENT_STATE,
+    FPS,
+    POINTCLOUD,
+    ROBOT_TYPE,
+    STATE,
+    dataset_features,
+)
+
+EXPERTS: dict[str, type[ScriptedExpert]] = {
+    "hop_grasp_lift": GraspLiftExpert,
+    "hop_lift_throw": LiftThrowExpert,
+    "hop_open_cabinet": OpenCabinetExpert,
+}
+
+
+@dataclass
+class Episode:
+    frames: list[dict]
+    success: bool
+    variant: str
+
+
+def make_task_env(env_type: str, episode_length: int = EPISODE_LENGTH, **kwargs) -> gym.Env:
+    return gym.make(gym_id(env_type), max_episode_steps=episode_length, **kwargs)
+
+
+def run_expert_episode(env: gym.Env, expert: ScriptedExpert, seed: int) -> Episode:
+    """One episode of the expert; frames pair each observation with the action taken from it."""
+    obs, info = env.reset(seed=seed)
+    task = env.unwrapped
+    expert.reset(task)
+    frames = []
+    terminated = truncated = False
+    while not (terminated or truncated):
+        action = expert.act(task)
+        frames.append(
+            {
+                STATE: obs[ENV_AGENT_POS],
+                ACTION: action,
+                POINTCLOUD: obs[ENV_POINTCLOUD],
+                ENVIRONMENT_STATE: obs[ENV_ENVIRONMENT_STATE],
+                "task": task.task_description,
+            }
+        )
+        obs, _, terminated, truncated, info = env.step(action)
+    return Episode(frames, bool(info["is_success"]), task.variant)
+
+
+def record_demos(
+    env_type: str,
+    num_demos: int,
+    root: str | Path,
+    repo_id: str | None = None,
+    seed: int = 0,
+    max_attempts: int | None = None,
+    episode_length: int = EPISODE_LENGTH,
+    progress: bool = True,
+    **env_kwargs,
+):
+    """Write `num_demos` successful expert episodes; returns the finalized LeRobotDataset."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    env = make_task_env(env_type, episode_length, **env_kwargs)
+    expert = EXPERTS[env_type]()
+    dataset = LeRobotDataset.create(
+        repo_id=repo_id or f"local/{env_type}_demos",
+        fps=FPS,
+        features=dataset_features(),
+        root=root,
+        robot_type=ROBOT_TYPE,
+        use_videos=False,
+    )
+    max_attempts = max_attempts or 3 * num_demos
+    attempts = 0
+    with tqdm(total=num_demos, desc=f"{env_type} demos", disable=not progress) as bar:
+        while dataset.num_episodes < num_demos and attempts < max_attempts:
+            episode = run_expert_episode(env, expert, seed + attempts)
+            attempts += 1
+            if episode.success:
+                for frame in episode.frames:
+                    dataset.add_frame(frame)
+                dataset.save_episode()
+                bar.update(1)
+            bar.set_postfix(attempts=attempts, success_rate=f"{dataset.num_episodes / attempts:.0%}")
+    dataset.finalize()
+    env.close()
+    if dataset.num_episodes < num_demos:
+        raise RuntimeError(f"only {dataset.num_episodes}/{num_demos} successful demos in {attempts} attempts")
+    return dataset
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env-type", choices=sorted(GYM_TASKS), required=True)
+    parser.add_argument("--num-demos", type=int, default=15)
+    parser.add_argument("--root", type=Path, required=True, help="dataset directory (must not exist)")
+    parser.add_argument("--repo-id", default=None)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--max-attempts", type=int, default=None)
+    parser.add_argument("--object-set", default=None, help="grasp/throw tasks: train or heldout")
+    args = parser.parse_args(argv)
+    kwargs = {} if args.object_set is None else {"object_set": args.object_set}
+    dataset = record_demos(
+        args.env_type, args.num_demos, args.root, args.repo_id, args.seed, args.max_attempts, **kwargs
+    )
+    print(f"wrote {dataset.num_episodes} episodes, {dataset.num_frames} frames to {args.root}")
+
+
+if __name__ == "__main__":
+    main()
