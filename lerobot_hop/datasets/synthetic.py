@@ -19,6 +19,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from lerobot_hop.datasets.clip import ClipSource, HandObjectClip, Table, slerp_rotations
 from lerobot_hop.datasets.grasps import (
@@ -80,8 +81,9 @@ def minimum_jerk(n: int) -> np.ndarray:
 
 
 def _pose(rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
-    out = np.eye(4)
-    out[:3, :3], out[:3, 3] = rot, pos
+    """Homogeneous transforms (..., 4, 4) from rotations (..., 3, 3) and positions (..., 3)."""
+    out = np.zeros((*rot.shape[:-2], 4, 4))
+    out[..., :3, :3], out[..., :3, 3], out[..., 3, 3] = rot, pos, 1.0
     return out
 
 
@@ -124,9 +126,7 @@ class _Timeline:
         self.posture.append(q0 + s[:, None] * (posture - q0))
         obj = np.repeat(self.object_pose[None], len(s), 0)
         if self.grip is not None:
-            obj = np.einsum(
-                "tij,jk->tik", np.stack([_pose(r, p) for r, p in zip(rots, poss, strict=True)]), self.grip
-            )
+            obj = _pose(rots, poss) @ self.grip
         elif push:
             delta = poss - p0
             delta[:, 2] = 0.0
@@ -379,10 +379,7 @@ def _add_noise(keypoints, object_pose, rng: np.random.Generator, noise: NoiseCon
     rotvec = np.clip(
         rng.normal(0, noise.object_rot_std, size=(t, 3)), -2 * noise.object_rot_std, 2 * noise.object_rot_std
     )
-    object_pose[:, :3, :3] = (
-        np.stack([_rodrigues(v, np.linalg.norm(v)) if np.linalg.norm(v) > 0 else np.eye(3) for v in rotvec])
-        @ object_pose[:, :3, :3]
-    )
+    object_pose[:, :3, :3] = Rotation.from_rotvec(rotvec).as_matrix() @ object_pose[:, :3, :3]
 
     dropped = np.zeros(t, dtype=bool)
     for start in np.flatnonzero(rng.random(t) < noise.drop_rate):
