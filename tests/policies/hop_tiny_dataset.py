@@ -3,7 +3,8 @@
 Each episode places an object (a 100-point blob) at a random spot; the 23 joints move from a random
 start toward a target that is a fixed linear function of the object centre, and the action at t is
 the joint target reached at t + 1. So the action depends on both the proprio history and the object,
-which the object-mask test relies on. `scale` and `offset` change the dataset's statistics.
+which the object-mask test relies on. `scale` and `offset` change the dataset's statistics. The
+features are the project's shared contract (`lerobot_hop.features`), environment_state included.
 """
 
 from pathlib import Path
@@ -11,22 +12,13 @@ from pathlib import Path
 import numpy as np
 from lerobot.datasets import LeRobotDataset
 
+from lerobot_hop.features import ENVIRONMENT_STATE, FPS, NUM_POINTS, dataset_features
+
 STATE_DIM = 23
-N_POINTS = 100
-FPS = 20
-
-
-def hop_features(n_points: int = N_POINTS) -> dict:
-    joints = [f"joint_{i}" for i in range(STATE_DIM)]
-    return {
-        "observation.state": {"dtype": "float32", "shape": (STATE_DIM,), "names": joints},
-        "observation.pointcloud": {"dtype": "float32", "shape": (n_points, 3), "names": None},
-        "action": {"dtype": "float32", "shape": (STATE_DIM,), "names": joints},
-    }
 
 
 def make_episode(rng: np.random.Generator, length: int, scale: float = 1.0, offset: float = 0.0) -> dict:
-    """Arrays for one episode: state (L, 23), pointcloud (L, 100, 3), action (L, 23)."""
+    """Arrays for one episode: state (L, 23), pointcloud (L, 100, 3), action (L, 23), flat cloud (L, 300)."""
     target_map = np.random.default_rng(1234).normal(size=(STATE_DIM, 3)) * 2.0  # same for every dataset
     centre = rng.uniform([0.3, -0.2, 0.0], [0.7, 0.2, 0.2])
     goal = np.tanh(target_map @ (centre - [0.5, 0.0, 0.1]) * 4.0)
@@ -34,7 +26,7 @@ def make_episode(rng: np.random.Generator, length: int, scale: float = 1.0, offs
     joints[0] = rng.uniform(-0.5, 0.5, STATE_DIM)
     for t in range(length):
         joints[t + 1] = joints[t] + 0.2 * (goal - joints[t])
-    blob = rng.normal(scale=0.03, size=(N_POINTS, 3))
+    blob = rng.normal(scale=0.03, size=(NUM_POINTS, 3))
     drift = np.linspace(0.0, 0.05, length)[:, None] * [0.0, 0.0, 1.0]
     points = centre + blob[None] + drift[:, None]
     joints = joints * scale + offset
@@ -42,6 +34,7 @@ def make_episode(rng: np.random.Generator, length: int, scale: float = 1.0, offs
         "observation.state": joints[:-1].astype(np.float32),
         "observation.pointcloud": points.astype(np.float32),
         "action": joints[1:].astype(np.float32),
+        ENVIRONMENT_STATE: points.reshape(length, -1).astype(np.float32),
     }
 
 
@@ -59,7 +52,7 @@ def write_tiny_dataset(
     dataset = LeRobotDataset.create(
         repo_id=repo_id,
         fps=FPS,
-        features=hop_features(),
+        features=dataset_features(),
         root=root,
         robot_type="xarm7_allegro",
         use_videos=False,

@@ -163,3 +163,17 @@ def test_missing_object_observation_is_rejected():
     config.output_features = {"action": PolicyFeature(FeatureType.ACTION, (23,))}
     with pytest.raises(ValueError, match=r"observation\.pointcloud"):
         HOPPolicy(config)
+
+
+def test_policy_accepts_the_project_feature_contract():
+    from lerobot.utils.feature_utils import dataset_to_policy_features
+
+    from lerobot_hop import features
+
+    policy_features = dataset_to_policy_features(features.dataset_features())
+    config = HOPConfig(device="cpu")
+    config.output_features = {k: v for k, v in policy_features.items() if v.type is FeatureType.ACTION}
+    config.input_features = {k: v for k, v in policy_features.items() if k not in config.output_features}
+    policy = HOPPolicy(config)
+    assert policy.config.object_feature_key == features.POINTCLOUD
+    assert len(config.observation_delta_indices) == features.CONTEXT_STEPS

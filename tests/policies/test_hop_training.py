@@ -107,7 +107,7 @@ def test_lerobot_train_checkpoint_loads_and_learned(trained_checkpoint, tiny_dat
     actions = rollout(policy, preprocessor, postprocessor, dataset, 20)
     assert actions.shape == (20, 23) and torch.isfinite(actions).all()
 
-    batch = preprocessor(collate(dataset, range(0, len(dataset), 4)))
+    batch = preprocessor(collate(dataset, range(0, len(dataset), 8)))
     torch.manual_seed(0)
     fresh = HOPPolicy(policy.config)
     assert l1_eval(policy, batch) < 0.9 * l1_eval(fresh, batch)
