@@ -69,7 +69,12 @@ def write_dataset(
         if dataset is None:
             num_points = episode.pointclouds.shape[1]
             dataset = LeRobotDataset.create(
-                repo_id, FPS, dataset_features(num_points), root=staging, robot_type=ROBOT_TYPE, use_videos=False
+                repo_id,
+                FPS,
+                dataset_features(num_points),
+                root=staging,
+                robot_type=ROBOT_TYPE,
+                use_videos=False,
             )
         states = episode.states.astype(np.float32)
         actions = episode.actions.astype(np.float32)
@@ -110,7 +115,9 @@ def load_provenance(root: str | Path) -> pd.DataFrame:
     return pd.read_parquet(Path(root) / PROVENANCE_FILE)
 
 
-def push_dataset(root: str | Path, repo_id: str, private: bool = False, license: str = "apache-2.0") -> None:
+def push_dataset(
+    root: str | Path, repo_id: str, private: bool = False, description: str = "", license: str = "apache-2.0"
+) -> None:
     """Upload with LeRobot's `push_to_hub` (repo creation, files, card, version tag).
 
     The Hub address comes from `HF_ENDPOINT` (huggingface_hub reads it at import), so a mirror
@@ -118,8 +125,6 @@ def push_dataset(root: str | Path, repo_id: str, private: bool = False, license:
     """
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    description = (Path(root) / "README.md").read_text().split("## Dataset Description", 1)[-1]
-    description = description.split("- **Homepage:**", 1)[0].strip()
     dataset = LeRobotDataset(repo_id, root=root)
     dataset.push_to_hub(
         tags=CARD_TAGS, license=license, private=private, push_videos=False, dataset_description=description

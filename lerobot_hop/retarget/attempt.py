@@ -20,7 +20,7 @@ from lerobot_hop.retarget.mapping import HandMapping, MappingConfig
 from lerobot_hop.retarget.optimizer import OptimizerConfig, StepOptimizer
 from lerobot_hop.retarget.randomize import AttemptSetup, RandomizationConfig, sample_setup
 from lerobot_hop.retarget.sim import RetargetScene, SimConfig
-from lerobot_hop.robot import SceneConfig
+from lerobot_hop.robot import CONTROL_DT, CONTROL_FPS, SceneConfig
 
 
 @dataclass
@@ -31,7 +31,16 @@ class PruneConfig:
 
 @dataclass
 class RetargetConfig:
-    """Everything that decides an attempt's outcome (the job adds clips, workers and output)."""
+    """Everything that decides an attempt's outcome (the job adds clips, workers and output).
+
+    time_scale: slow-motion factor. The clip is resampled at 20·s frames per second of its own
+    time and replayed at 20 Hz. The Allegro servos top out near 0.7 rad/s (0.7 N m against 1 N m s
+    of joint damping) while human fingers close and open at 2-3 rad/s, so at s = 1 most grasps
+    and releases fall behind by more than 3 cm; s = 2 keeps them trackable.
+    table_clearance: targets below the clip's table top + this are raised to it. Human fingertip
+    keypoints sit ~1 cm above a table they touch; the robot's 1.2 cm-radius fingertips would then
+    press into it and every such attempt would be pruned for a contact the human made on purpose.
+    """
 
     mapping: MappingConfig = field(default_factory=MappingConfig)
     optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
@@ -39,6 +48,13 @@ class RetargetConfig:
     randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
     prune: PruneConfig = field(default_factory=PruneConfig)
     num_points: int = NUM_POINTS
+    time_scale: float = 2.0
+    table_clearance: float = 0.02
+
+
+def prepare_clip(clip: HandObjectClip, config: RetargetConfig) -> HandObjectClip:
+    """Mirror a left hand, resample for `time_scale` and validate (raises ClipError)."""
+    return clip.prepare(fps=CONTROL_FPS * config.time_scale, mirror_left=True)
 
 
 @dataclass
@@ -46,8 +62,9 @@ class AttemptResult:
     """Metrics of every attempt; trajectories only for kept ones.
 
     Arrays are per control step k = 0..T-1: states[k] = φ[k] (simulated joint state after step k),
-    actions[k] = the Eq. 1 solution sent at step k, errors[k] = per-keypoint distances (K,) to the
-    targets after step k, pointclouds[k] = object points in the base frame at frame k.
+    actions[k] = the servo targets sent at step k (the Eq. 1 solution plus feed-forward),
+    errors[k] = per-keypoint distances (K,) to the targets after step k,
+    pointclouds[k] = object points in the base frame at frame k.
     """
 
     metrics: dict
@@ -78,8 +95,10 @@ class ClipRetargeter:
         self.clip = clip
         self.mapping = HandMapping(config.mapping)
         self.targets = self.mapping.targets(clip.keypoints)  # (T, K, 3), clip frame
-        self.optimizer = StepOptimizer(self.mapping.robot_keypoints, self.mapping.weights, config.optimizer)
         table = clip.table or Table()
+        floor = table.height + config.table_clearance
+        self.targets[..., 2] = np.maximum(self.targets[..., 2], floor)
+        self.optimizer = StepOptimizer(self.mapping.robot_keypoints, self.mapping.weights, config.optimizer)
         self.table_xy = table.center_xy
         hull = clip.object_vertices if clip.object_vertices is not None else clip.object_points
         scene = SceneConfig(
@@ -104,7 +123,7 @@ class ClipRetargeter:
         errors = np.zeros((n, targets.shape[1]))
         evaluations = opt.evaluations
 
-        action = opt.solve(
+        action = solution = opt.solve(
             targets[0], setup.q_init, setup.q_init, smoothness=0.0, max_evals=cfg.optimizer.init_max_evals
         )
         scene.reset(action, setup.table_xy, setup.table_yaw, poses[0])
@@ -112,7 +131,8 @@ class ClipRetargeter:
         reason, step = "", 0
         for k in range(n):
             if k > 0:
-                action = opt.solve(targets[k], states[k - 1], actions[k - 1])
+                previous, solution = solution, opt.solve(targets[k], states[k - 1], solution)
+                action = scene.command(solution, previous, CONTROL_DT)
                 touched = scene.step(action, poses[k])
             states[k], actions[k] = scene.joint_state, action
             errors[k] = np.linalg.norm(scene.keypoints - targets[k], axis=1)

@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.ndimage import gaussian_filter1d
 
 from lerobot_hop.robot import HUMAN_TO_ROBOT, RobotKinematics, home_qpos
 
@@ -50,10 +51,15 @@ class MappingConfig:
 
     weights: per human keypoint index (MANO order) -> weight in Eq. 1; 0 drops a keypoint.
     bone_scale: robot finger bone lengths are multiplied by this (1 = the robot's own lengths).
+    smoothing: σ in frames of a zero-phase Gaussian filter over time applied to the keypoints first.
+    Video keypoint jitter of ~2 mm on knuckles 4 cm apart tilts the palm frame by ~0.05 rad per
+    frame, i.e. >1 rad/s of phantom wrist rotation that the arm would chase; σ = 2 at 20 Hz
+    (0.1 s) removes most of it while keeping motion below ~2 Hz.
     """
 
     weights: dict[int, float] = field(default_factory=_default_weights)
     bone_scale: float = 1.0
+    smoothing: float = 2.0
 
 
 def palm_frames(keypoints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -95,6 +101,8 @@ class HandMapping:
     def targets(self, keypoints: np.ndarray) -> np.ndarray:
         """(T, 21, 3) human keypoints -> (T, K, 3) robot targets, K = len(self.robot_keypoints)."""
         keypoints = np.asarray(keypoints, dtype=np.float64)
+        if self.config.smoothing > 0:
+            keypoints = gaussian_filter1d(keypoints, self.config.smoothing, axis=0, mode="nearest")
         rot, origin = palm_frames(keypoints)
         out = np.zeros_like(keypoints)
         for h, local in self.palm_template.items():

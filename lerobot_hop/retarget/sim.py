@@ -19,6 +19,7 @@ from lerobot_hop.robot import (
     SceneConfig,
     actuator_indices,
     control_substeps,
+    joint_dof_indices,
     joint_qpos_indices,
     robot_geom_ids,
     scene_geom_ids,
@@ -34,11 +35,16 @@ class SimConfig:
     """Scene additions and what counts as a forbidden contact.
 
     forbidden: scene geoms the robot must never touch ("wall" matches every wall_<i>).
+    feedforward: velocity feed-forward through the position target, u = a + c·T·ȧ with T the
+    servo's lag (damping / kp: 0.1 s for this arm and hand). A PD servo chasing a moving target
+    trails it by T·velocity, 0.2 rad at 2 rad/s, which alone would break the 3 cm tracking
+    threshold; c = 1 cancels it, c = 0 sends the Eq. 1 solution as is (the paper's setting).
     hull_vertices: cap on the object's convex collision hull (MuJoCo maxhullvert): ~30% cheaper
     contact-rich steps than an uncapped hull, and human-clip objects are only known that well.
     """
 
     walls: tuple[Box, ...] = field(default_factory=tuple)
+    feedforward: float = 1.0
     forbidden: tuple[str, ...] = ("table", "table_base", "floor", "wall")
     hull_vertices: int = 64
     object_friction: float = 1.0
@@ -81,6 +87,11 @@ class RetargetScene:
         self.substeps = control_substeps(self.model)
         self.qpos_idx = joint_qpos_indices(self.model)
         self.act_idx = actuator_indices(self.model)
+        # Position servo: force = kp (u - q) - kv q̇, plus passive joint damping d q̇.
+        kp = self.model.actuator_gainprm[self.act_idx, 0]
+        kv = -self.model.actuator_biasprm[self.act_idx, 2]
+        self.servo_lag = (self.model.dof_damping[joint_dof_indices(self.model)] + kv) / kp
+        self.ctrl_range = self.model.actuator_ctrlrange[self.act_idx]
         self.mocap_id = int(self.model.body(OBJECT_BODY).mocapid[0])
         self.site_ids = np.array([self.model.site(site_name(k)).id for k in robot_keypoints])
         self.robot_geoms = robot_geom_ids(self.model)
@@ -109,11 +120,16 @@ class RetargetScene:
         self.data.mocap_pos[self.mocap_id] = pose[:3, 3]
         self.data.mocap_quat[self.mocap_id] = rotation_to_quat(pose[:3, :3])
 
-    def step(self, action: np.ndarray, object_pose: np.ndarray) -> set[str]:
-        """Run one control step toward `action` with the object at `object_pose`; return the names
-        of forbidden geoms the robot touched during it."""
+    def command(self, action: np.ndarray, previous_action: np.ndarray, dt: float) -> np.ndarray:
+        """The servo targets that make the joints follow `action` (see SimConfig.feedforward)."""
+        lead = self.config.feedforward * self.servo_lag * (action - previous_action) / dt
+        return np.clip(action + lead, self.ctrl_range[:, 0], self.ctrl_range[:, 1])
+
+    def step(self, command: np.ndarray, object_pose: np.ndarray) -> set[str]:
+        """Run one control step with servo targets `command` and the object at `object_pose`;
+        return the names of forbidden geoms the robot touched during it."""
         self._place_object(object_pose)
-        self.data.ctrl[self.act_idx] = action
+        self.data.ctrl[self.act_idx] = command
         touched: set[str] = set()
         for _ in range(self.substeps):
             mujoco.mj_step(self.model, self.data)
