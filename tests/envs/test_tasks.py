@@ -1,0 +1,145 @@
+"""The three HOP tasks as gymnasium envs: API, observation contract, determinism, physics, switches."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+from env_helpers import gl_available, requires_gl
+from gymnasium.utils.env_checker import check_env
+
+from lerobot_hop.envs.experts import GraspLiftExpert
+from lerobot_hop.envs.objects import HELDOUT_OBJECTS, MAX_HULL_VERTICES, TRAIN_OBJECTS
+from lerobot_hop.features import NUM_POINTS, dataset_features
+from lerobot_hop.robot import NUM_JOINTS
+
+
+def test_check_env(env_type, make_env):
+    env = make_env(env_type, render_mode="rgb_array" if gl_available() else None)
+    check_env(env, skip_render_check=not gl_available())
+
+
+def test_observation_matches_dataset_features(env_type, make_env):
+    obs, info = make_env(env_type).reset(seed=0)
+    features = dataset_features()
+    assert obs["agent_pos"].shape == features["observation.state"]["shape"] == (NUM_JOINTS,)
+    assert obs["pointcloud"].shape == features["observation.pointcloud"]["shape"] == (NUM_POINTS, 3)
+    assert obs["environment_state"].shape == features["observation.environment_state"]["shape"]
+    assert all(v.dtype == np.float32 for v in obs.values())
+    np.testing.assert_array_equal(obs["environment_state"], obs["pointcloud"].reshape(-1))
+    assert info["is_success"] is False
+
+
+def test_seeded_resets_are_reproducible(env_type, make_env):
+    env_a, env_b = make_env(env_type), make_env(env_type)
+    obs_a, _ = env_a.reset(seed=7)
+    obs_b, _ = env_b.reset(seed=7)
+    for key in obs_a:
+        np.testing.assert_array_equal(obs_a[key], obs_b[key])
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        action = (obs_a["agent_pos"] + rng.normal(0, 0.05, NUM_JOINTS)).astype(np.float32)
+        obs_a, reward_a, *_ = env_a.step(action)
+        obs_b, reward_b, *_ = env_b.step(action)
+    np.testing.assert_array_equal(obs_a["agent_pos"], obs_b["agent_pos"])
+    np.testing.assert_array_equal(obs_a["pointcloud"], obs_b["pointcloud"])
+    assert reward_a == reward_b
+    other, _ = env_a.reset(seed=8)
+    assert not np.array_equal(other["pointcloud"], env_b.reset(seed=7)[0]["pointcloud"])
+
+
+def test_point_cloud_moves_with_the_object(make_env):
+    env = make_env("hop_grasp_lift")
+    obs, _ = env.reset(seed=0)
+    qpos = env.model.joint("object_joint").qposadr[0]
+    env.data.qpos[qpos : qpos + 3] += [0.05, -0.02, 0.2]
+    mujoco.mj_forward(env.model, env.data)
+    moved = env.point_cloud()
+    np.testing.assert_allclose(
+        moved - obs["pointcloud"], np.tile([0.05, -0.02, 0.2], (NUM_POINTS, 1)), atol=1e-4
+    )
+    # points lie on the object: within its bounding box, spread over it
+    assert np.ptp(obs["pointcloud"], axis=0).min() > 0.03
+
+
+def test_cabinet_point_cloud_is_the_handle(make_env):
+    env = make_env("hop_open_cabinet")
+    obs, _ = env.reset(seed=0)
+    distance = np.linalg.norm(obs["pointcloud"] - env.handle_position(), axis=1)
+    assert distance.max() < env.config.handle_length / 2 + 0.02
+    env.data.qpos[env._slide_qpos] = 0.3
+    mujoco.mj_forward(env.model, env.data)
+    np.testing.assert_allclose(env.point_cloud()[:, 0], obs["pointcloud"][:, 0] - 0.3, atol=1e-4)
+
+
+@pytest.mark.parametrize("policy", ["hold", "random"])
+def test_trivial_policies_do_not_succeed(env_type, policy, make_env):
+    env = make_env(env_type)
+    env.reset(seed=1)
+    env.action_space.seed(1)
+    hold = env.joint_positions().astype(np.float32)
+    for _ in range(80):
+        action = hold if policy == "hold" else env.action_space.sample()
+        _, reward, terminated, _, info = env.step(action)
+        assert np.isfinite(reward)
+        assert not info["is_success"] and not terminated
+
+
+def test_object_sets_and_collision_hulls(make_env):
+    heldout = make_env("hop_grasp_lift", object_set="heldout")
+    names = {heldout.reset(seed=s)[1]["variant"] for s in range(12)}
+    assert names <= {o.name for o in HELDOUT_OBJECTS} and len(names) > 2
+    assert not names & {o.name for o in TRAIN_OBJECTS}
+    env = make_env("hop_grasp_lift", objects=("024_bowl",))
+    env.reset(seed=0)
+    hull = env.model.mesh("object_hull").id
+    assert env.model.mesh_graphadr[hull] >= 0 and env.model.mesh_vertnum[hull] <= 1024
+    assert env.model.body_mass[env.object_body] == pytest.approx(0.147)
+    # the collision hull is capped (MuJoCo's maxhullvert), so contact cost stays bounded
+    assert int(env.model.mesh_graph[env.model.mesh_graphadr[hull]]) <= MAX_HULL_VERTICES
+
+
+def test_disturbance_pushes_only_a_held_object(make_env):
+    env = make_env("hop_grasp_lift", objects=("005_tomato_soup_can",), disturbance=True)
+    expert = GraspLiftExpert()
+    env.reset(seed=3)
+    expert.reset(env)
+    held_steps = 0
+    for _ in range(150):
+        held = env.is_held()  # the force for a step is decided from the state before it
+        env.step(expert.act(env))
+        force = env.data.xfrc_applied[env.object_body, :3]
+        if held:
+            held_steps += 1
+            assert np.linalg.norm(force) == pytest.approx(env.object_mass * 9.81)
+        else:
+            assert not force.any()
+    assert held_steps > 20
+
+
+def test_contact_physics_is_stable_during_a_grasp(make_env):
+    """No NaNs, no object sinking into the table, no deep hand-table penetration."""
+    env = make_env("hop_grasp_lift", objects=("036_wood_block",))
+    expert = GraspLiftExpert()
+    env.reset(seed=0)
+    expert.reset(env)
+    table = env.model.geom("table").id
+    for _ in range(120):
+        env.step(expert.act(env))
+        assert np.all(np.isfinite(env.data.qpos))
+        assert env.object_pose()[0][2] > -0.01
+        contacts = env.data.contact
+        on_table = (contacts.geom1 == table) | (contacts.geom2 == table)
+        assert np.all(contacts.dist[on_table] > -0.01)
+    assert env.object_centre()[2] > 0.2  # it was lifted
+
+
+@requires_gl
+def test_render_and_depth_pixels(make_env):
+    env = make_env("hop_lift_throw", obs_type="pointcloud_pixels")
+    obs, _ = env.reset(seed=0)
+    depth = obs["pixels"]
+    assert depth.shape == (128, 128, 1) and depth.dtype == np.uint8
+    assert depth.std() > 5  # table, bucket and robot at different depths
+    frame = env.render()
+    assert frame.shape == (256, 256, 3) and frame.dtype == np.uint8 and frame.std() > 10
