@@ -1,0 +1,148 @@
+"""LeRobot integration: env types, vectorised envs, `lerobot-eval` end to end, demo recording."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from lerobot.configs import FeatureType, NormalizationMode, PolicyFeature
+from lerobot.envs.factory import make_env, make_env_config
+from lerobot.envs.utils import env_to_policy_features, preprocess_observation
+
+import lerobot_hop  # noqa: F401  (registers the env types)
+from lerobot_hop.envs.configs import GYM_TASKS
+from lerobot_hop.features import ACTION, ENVIRONMENT_STATE, STATE, dataset_features
+from lerobot_hop.robot import NUM_JOINTS
+
+ENV_TYPES = sorted(GYM_TASKS)
+LEROBOT_EVAL = Path(sys.executable).with_name("lerobot-eval")
+
+
+@pytest.mark.parametrize("env_type", ENV_TYPES)
+def test_env_config_features_match_the_dataset(env_type):
+    config = make_env_config(env_type)
+    assert config.fps == 20 and config.episode_length == 600
+    policy_features = env_to_policy_features(config)
+    expected = dataset_features()
+    assert set(policy_features) == set(expected)
+    for key, feature in policy_features.items():
+        assert tuple(feature.shape) == tuple(expected[key]["shape"]), key
+    assert policy_features[ENVIRONMENT_STATE].type is FeatureType.ENV
+
+
+@pytest.mark.parametrize("env_type", ENV_TYPES)
+def test_vectorised_env_observations_reach_policy_keys(env_type):
+    config = make_env_config(env_type, episode_length=3)
+    vec = make_env(config, n_envs=2)[env_type][0]
+    obs, _ = vec.reset(seed=[0, 1])
+    batch = preprocess_observation(obs)
+    features = dataset_features()
+    assert set(features) - {ACTION} <= set(batch)
+    for key in set(features) - {ACTION}:
+        assert tuple(batch[key].shape) == (2, *features[key]["shape"])
+    assert vec.call("_max_episode_steps") == (3, 3)
+    for _ in range(3):
+        obs, _, terminated, truncated, _ = vec.step(np.stack([obs["agent_pos"][i] for i in range(2)]))
+    assert truncated.all() and not terminated.any()
+    vec.close()
+
+
+@pytest.fixture(scope="module")
+def tiny_policy(tmp_path_factory) -> Path:
+    """An untrained 34k-parameter ACT policy on state + flattened point cloud (no hop policy needed)."""
+    from lerobot.policies.act.configuration_act import ACTConfig
+    from lerobot.policies.act.modeling_act import ACTPolicy
+    from lerobot.policies.factory import make_pre_post_processors
+
+    identity = {k: NormalizationMode.IDENTITY for k in ("STATE", "ENV", "ACTION")}
+    config = ACTConfig(
+        input_features={
+            STATE: PolicyFeature(FeatureType.STATE, (NUM_JOINTS,)),
+            ENVIRONMENT_STATE: PolicyFeature(FeatureType.ENV, (300,)),
+        },
+        output_features={ACTION: PolicyFeature(FeatureType.ACTION, (NUM_JOINTS,))},
+        dim_model=32,
+        n_heads=2,
+        dim_feedforward=64,
+        n_encoder_layers=1,
+        n_decoder_layers=1,
+        chunk_size=5,
+        n_action_steps=5,
+        use_vae=False,
+        device="cpu",
+        normalization_mapping=identity,
+        push_to_hub=False,
+    )
+    path = tmp_path_factory.mktemp("tiny_act")
+    ACTPolicy(config).save_pretrained(path)
+    for processor in make_pre_post_processors(config, dataset_stats=None):
+        processor.save_pretrained(path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def eval_runs(tiny_policy, tmp_path_factory) -> dict[str, tuple[subprocess.CompletedProcess, Path]]:
+    """`lerobot-eval` on each task, run concurrently (2 episodes, 2 vectorised envs, 8 steps)."""
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    procs = {}
+    for env_type in ENV_TYPES:
+        out = tmp_path_factory.mktemp(f"eval_{env_type}") / "out"
+        cmd = [
+            str(LEROBOT_EVAL),
+            f"--policy.path={tiny_policy}",
+            f"--env.type={env_type}",
+            "--env.episode_length=8",
+            "--eval.n_episodes=2",
+            "--eval.batch_size=2",
+            f"--eval.use_async_envs={'true' if env_type == 'hop_grasp_lift' else 'false'}",
+            "--policy.device=cpu",
+            f"--output_dir={out}",
+        ]
+        procs[env_type] = (
+            subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True),
+            out,
+        )
+    results = {}
+    for env_type, (proc, out) in procs.items():
+        stdout, _ = proc.communicate(timeout=300)
+        results[env_type] = (subprocess.CompletedProcess(proc.args, proc.returncode, stdout), out)
+    return results
+
+
+@pytest.mark.parametrize("env_type", ENV_TYPES)
+def test_lerobot_eval_runs_end_to_end(env_type, eval_runs):
+    run, out = eval_runs[env_type]
+    assert run.returncode == 0, run.stdout[-4000:]
+    info = json.loads((out / "eval_info.json").read_text())
+    overall = info["overall"]
+    assert overall["n_episodes"] == 2
+    assert overall["pc_success"] == 0.0  # an untrained policy in 8 steps
+    assert np.isfinite(overall["avg_sum_reward"])
+    assert len(overall["video_paths"]) == 2 and all(
+        Path(p).stat().st_size > 0 for p in overall["video_paths"]
+    )
+
+
+def test_record_demos_writes_successful_episodes(tmp_path):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from lerobot_hop.envs.record import main
+
+    root = tmp_path / "demos"
+    main(["--env-type", "hop_open_cabinet", "--num-demos", "2", "--root", str(root), "--max-attempts", "4"])
+    dataset = LeRobotDataset("local/hop_open_cabinet_demos", root=root)
+    assert dataset.num_episodes == 2
+    assert dataset.meta.robot_type == "xarm7_allegro_right" and dataset.fps == 20
+    for key, spec in dataset_features().items():
+        assert tuple(dataset.features[key]["shape"]) == tuple(spec["shape"])
+    last = dataset[dataset.num_frames - 1]
+    # the demo ends open: the handle points have moved >= 80% of 0.4 m toward the robot
+    first = dataset[0]
+    moved = first["observation.pointcloud"][:, 0] - last["observation.pointcloud"][:, 0]
+    assert float(moved.mean()) > 0.3
+    assert first["task"] == "open the drawer"
