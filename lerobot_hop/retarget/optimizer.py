@@ -70,9 +70,7 @@ class StepOptimizer:
         self.objective = KeypointObjective(robot_keypoints, weights)
         self.limits = joint_limits()
         self.evaluations = 0
-        self._opts = {
-            budget: self._make(budget) for budget in {config.max_evals, config.init_max_evals}
-        }
+        self._opts = {budget: self._make(budget) for budget in {config.max_evals, config.init_max_evals}}
 
     def _make(self, max_evals: int) -> nlopt.opt:
         opt = nlopt.opt(nlopt.LD_LBFGS, NUM_JOINTS)

@@ -37,14 +37,17 @@ def motion_clip(
     q: np.ndarray,
     name: str = "motion",
     offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    drift: tuple[float, float, float] = (0.0, 0.0, 0.0),
     ball_gap: float = 0.02,
     keypoint_noise: float = 0.0,
     seed: int = 0,
 ) -> HandObjectClip:
-    """A 20 fps clip whose hand follows FK(q) (+ `offset`) to a still ball that ends up beside the
-    robot's ring finger, `ball_gap` clear of it (and within reach of the human little finger)."""
+    """A 20 fps clip whose hand follows FK(q) (+ `offset`, + `drift` growing linearly from 0) to a
+    still ball that ends up beside the robot's ring finger, `ball_gap` clear of it (and within
+    reach of the human little finger)."""
     kin = RobotKinematics(tuple(HUMAN_TO_ROBOT[h] for h in HUMAN_KEYPOINTS))
-    robot = np.array([kin.positions(qk) for qk in q]) + np.asarray(offset)
+    ramp = np.linspace(0.0, 1.0, len(q))[:, None, None] * np.asarray(drift)
+    robot = np.array([kin.positions(qk) for qk in q]) + np.asarray(offset) + ramp
     human = humanize(robot)
     human += np.random.default_rng(seed).normal(0.0, keypoint_noise, human.shape)
     final = dict(zip(HUMAN_KEYPOINTS, robot[-1], strict=True))
