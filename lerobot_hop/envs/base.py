@@ -254,18 +254,21 @@ class HopTaskEnv(gym.Env, abc.ABC):
 
     # --- helpers shared by the tasks ----------------------------------------------------------
 
-    def robot_contacts(self, geom: int) -> np.ndarray:
-        """Robot geom ids touching `geom` in the current state."""
+    def _contact_pairs(self) -> np.ndarray:
         contacts = self.data.contact
-        pairs = np.stack([contacts.geom1, contacts.geom2], axis=1)[: self.data.ncon]
-        hits = pairs[(pairs == geom).any(axis=1)]
-        others = hits[hits != geom]
+        return np.stack([contacts.geom1, contacts.geom2], axis=1)[: self.data.ncon]
+
+    def robot_contacts(self, geoms: np.ndarray) -> np.ndarray:
+        """Robot geom ids touching any of `geoms` in the current state."""
+        pairs = self._contact_pairs()
+        hits = pairs[np.isin(pairs, geoms).any(axis=1)]
+        others = hits[~np.isin(hits, geoms)]
         return others[np.isin(others, self._robot_geoms)]
 
-    def geoms_touch(self, geom_a: int, geom_b: int) -> bool:
-        contacts = self.data.contact
-        g1, g2 = contacts.geom1[: self.data.ncon], contacts.geom2[: self.data.ncon]
-        return bool(np.any(((g1 == geom_a) & (g2 == geom_b)) | ((g1 == geom_b) & (g2 == geom_a))))
+    def geoms_touch(self, geoms_a: np.ndarray, geoms_b: np.ndarray) -> bool:
+        pairs = self._contact_pairs()
+        a, b = np.isin(pairs, geoms_a), np.isin(pairs, geoms_b)
+        return bool(np.any((a[:, 0] & b[:, 1]) | (a[:, 1] & b[:, 0])))
 
     def joint_velocity_penalty(self) -> float:
         qvel = self.data.qvel[self._dof_idx]

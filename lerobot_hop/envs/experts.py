@@ -26,8 +26,10 @@ HAND_OPEN = np.array([0.0, 0.3, 0.2, 0.2] * 3 + [1.396, 0.9, 0.3, 0.3])
 HAND_GRASP = np.array([0.0, 1.6, 1.0, 0.8] * 3 + [1.396, 0.9, 0.9, 1.0])
 # Fingers straight down, thumb swung aside: the rim grasp's and the drawer hook's approach posture.
 HAND_FINGERS_DOWN = np.array([0.0, 1.4, 0.1, 0.1] * 3 + [0.6, 0.2, 0.2, 0.2])
-# Rim grasp for wide, flat objects (the bowl): fingers curl under the lip, the thumb clamps the top.
-HAND_RIM_GRASP = np.array([0.0, 1.5, 0.5, 0.9] * 3 + [1.396, 0.9, 0.6, 0.6])
+# Rim grasp for wide, flat objects (the bowl): fingers down outside the far wall, the opposed thumb
+# inside it; closing pinches the wall between them.
+HAND_RIM_OPEN = np.array([0.0, 1.4, 0.1, 0.1] * 3 + [1.396, 0.9, 0.3, 0.3])
+HAND_RIM_GRASP = np.array([0.0, 1.5, 0.6, 0.9] * 3 + [1.396, 0.9, 0.9, 1.0])
 HAND_HOOK = np.array([0.0, 1.5, 1.3, 1.2] * 3 + [0.6, 0.2, 0.2, 0.2])
 
 Target = np.ndarray | Callable[[HopTaskEnv], np.ndarray]
@@ -91,8 +93,8 @@ class ScriptedExpert(abc.ABC):
 class GraspLiftExpert(ScriptedExpert):
     """Top-down grasp, thumb on the near side and fingers on the far side, then lift to the goal.
 
-    Objects wider than the hand's squeeze (the bowl) get a rim grasp instead: fingers hook under
-    the far rim and the thumb clamps the top.
+    Objects wider than the hand's squeeze (the bowl) get a rim grasp instead: fingers outside the
+    far wall, thumb inside it.
     """
 
     clearance = 0.02  # palm face above the object's top
@@ -133,7 +135,7 @@ class GraspLiftExpert(ScriptedExpert):
 
     def plan(self, env: GraspLiftEnv) -> tuple[np.ndarray, list[Segment]]:
         rotation, grasp, rim = self.grasp_frame(env)
-        open_hand, closed_hand = (HAND_FINGERS_DOWN, HAND_RIM_GRASP) if rim else (HAND_OPEN, HAND_GRASP)
+        open_hand, closed_hand = (HAND_RIM_OPEN, HAND_RIM_GRASP) if rim else (HAND_OPEN, HAND_GRASP)
         above = grasp + np.array([0.0, 0.0, 0.12])
         return rotation, [
             Segment(above, open_hand, 30),

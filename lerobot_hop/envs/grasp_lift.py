@@ -16,7 +16,14 @@ import mujoco
 import numpy as np
 
 from lerobot_hop.envs.base import HopTaskEnv, StepResult, TaskConfig
-from lerobot_hop.envs.objects import OBJECT_SETS, ObjectSpec, add_object, object_geometry, object_spec
+from lerobot_hop.envs.objects import (
+    OBJECT_SETS,
+    ObjectSpec,
+    add_object,
+    collision_geoms,
+    object_geometry,
+    object_spec,
+)
 from lerobot_hop.features import NUM_POINTS
 
 TABLE_CENTER = np.array([0.65, 0.0, 0.0])
@@ -73,8 +80,8 @@ class GraspLiftEnv(HopTaskEnv):
 
     def _on_activate(self) -> None:
         self.object_body = self.model.body("object").id
-        self.object_geom = self.model.geom("object").id
-        self.table_geom = self.model.geom("table").id
+        self.object_geoms = collision_geoms(self.model)
+        self.table_geoms = np.array([self.model.geom("table").id])
         self._object_qpos = self.model.joint("object_joint").qposadr[0]
         self.points_body = self.object_body
         self.geometry = object_geometry(self.variant)
@@ -112,8 +119,8 @@ class GraspLiftEnv(HopTaskEnv):
 
     def is_held(self) -> bool:
         """Touched by the hand and clear of the table: what the disturbance force waits for."""
-        return len(self.robot_contacts(self.object_geom)) >= 2 and not self.geoms_touch(
-            self.object_geom, self.table_geom
+        return len(self.robot_contacts(self.object_geoms)) >= 2 and not self.geoms_touch(
+            self.object_geoms, self.table_geoms
         )
 
     def _before_physics(self) -> None:

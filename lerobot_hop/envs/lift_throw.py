@@ -91,7 +91,7 @@ class LiftThrowEnv(GraspLiftEnv):
         distance = float(np.linalg.norm(centre[:2] - self.bucket_centre[:2]))
         speed = float(np.linalg.norm(self.data.qvel[self._object_dof : self._object_dof + 3]))
         inside = self.object_in_bucket(centre)
-        resting = inside and speed < cfg.rest_speed and len(self.robot_contacts(self.object_geom)) == 0
+        resting = inside and speed < cfg.rest_speed and len(self.robot_contacts(self.object_geoms)) == 0
         terms = {
             "bucket_distance": distance,
             "r_goal": -cfg.bucket_weight * (distance if self._was_lifted else 0.5),

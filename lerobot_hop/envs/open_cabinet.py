@@ -139,13 +139,11 @@ class OpenCabinetEnv(HopTaskEnv):
             )
         plate(drawer, "drawer_back", [depth - wall / 2, 0, 0], [wall / 2, width / 2, height / 2], paint)
         metal = [0.7, 0.7, 0.75, 1]
+        half_length = np.array([0.0, cfg.handle_length / 2, 0.0])
         drawer.add_geom(
             name="handle",
             type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-            fromto=[
-                *(self._handle_local - [0, cfg.handle_length / 2, 0]),
-                *(self._handle_local + [0, cfg.handle_length / 2, 0]),
-            ],
+            fromto=[*(self._handle_local - half_length), *(self._handle_local + half_length)],
             size=[cfg.handle_radius, 0, 0],
             rgba=metal,
             **style,
