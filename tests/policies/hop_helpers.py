@@ -46,7 +46,7 @@ def run_lerobot_train(args: list[str], output_dir: Path, timeout: int = 240) -> 
         "--log_freq=10",
     ]
     result = subprocess.run(
-        command, capture_output=True, text=True, timeout=timeout, env={**os.environ, "OMP_NUM_THREADS": "2"}
+        command, capture_output=True, text=True, timeout=timeout, env={**os.environ, "OMP_NUM_THREADS": "1"}
     )
     assert result.returncode == 0, f"lerobot-train failed:\n{result.stdout[-3000:]}\n{result.stderr[-5000:]}"
     return result

@@ -1,11 +1,19 @@
 """Training-level tests on a tiny LeRobotDataset: overfitting, save/load, lerobot-train, BC finetuning."""
 
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import pytest
 import torch
 from hop_helpers import run_lerobot_train
 from hop_tiny_dataset import write_tiny_dataset
 from lerobot.datasets import LeRobotDataset
 from lerobot.datasets.factory import resolve_delta_timestamps
+from lerobot.envs import EnvConfig
 from lerobot.policies.factory import make_policy, make_pre_post_processors
 from lerobot.processor import NormalizerProcessorStep
 from safetensors.torch import load_file
@@ -58,12 +66,17 @@ def overfit_run(tiny_dataset_root):
     optimizer = torch.optim.AdamW(policy.parameters(), lr=1e-3, weight_decay=config.optimizer_weight_decay)
     initial = l1_eval(policy, batch)
     policy.train()
-    for _ in range(60):
-        loss, _ = policy(batch)
-        optimizer.zero_grad()
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(policy.parameters(), config.optimizer_grad_clip_norm)
-        optimizer.step()
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # small matmuls: one thread is as fast and immune to a busy machine
+    try:
+        for _ in range(60):
+            loss, _ = policy(batch)
+            optimizer.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(policy.parameters(), config.optimizer_grad_clip_norm)
+            optimizer.step()
+    finally:
+        torch.set_num_threads(threads)
     policy.eval()
     return policy, preprocessor, postprocessor, dataset, batch, initial
 
@@ -160,3 +173,23 @@ def test_bc_finetune_from_checkpoint_on_dataset_with_other_stats(trained_checkpo
         finetuned, preprocessor, postprocessor, windowed(task_root, finetuned.config, "local/hop_task"), 5
     )
     assert torch.isfinite(actions).all()
+
+
+@pytest.mark.skipif("hop_grasp_lift" not in EnvConfig.get_known_choices(), reason="hop envs not installed")
+def test_lerobot_eval_runs_the_checkpoint_closed_loop(trained_checkpoint, tmp_path):
+    """lerobot-eval drives select_action step by step in the MuJoCo grasp-lift task (a short episode)."""
+    command = [
+        str(Path(sys.executable).with_name("lerobot-eval")),
+        f"--policy.path={trained_checkpoint}",
+        "--policy.device=cpu",
+        "--env.type=hop_grasp_lift",
+        "--env.episode_length=20",
+        "--eval.n_episodes=1",
+        "--eval.batch_size=1",
+        f"--output_dir={tmp_path}",
+    ]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    result = subprocess.run(command, capture_output=True, text=True, timeout=240, env=env)
+    assert result.returncode == 0, result.stderr[-5000:]
+    overall = json.loads((tmp_path / "eval_info.json").read_text())["overall"]
+    assert overall["n_episodes"] == 1 and math.isfinite(overall["avg_sum_reward"])
