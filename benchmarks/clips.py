@@ -1,4 +1,5 @@
-"""Synthetic clip generation speed: clips/s from a cold process (object meshes loaded on first use).
+"""Synthetic clip generation speed, clips/s: cold (meshes loaded on first use), warm, and warm plus
+``prepare()`` (validation and resampling to 20 Hz).
 
 .venv/bin/python benchmarks/clips.py [--num 200] [--seed 0]
 """
@@ -19,18 +20,23 @@ def main() -> None:
     args = parser.parse_args()
     start = time.perf_counter()
     frames = sum(clip.num_frames for clip in generate_clips(args.num, seed=args.seed))
-    cold = time.perf_counter() - start
+    cold = time.perf_counter() - start  # includes loading each YCB mesh once
     start = time.perf_counter()
-    for clip in generate_clips(args.num, seed=args.seed + 1):
-        clip.prepare()
+    for _ in generate_clips(args.num, seed=args.seed + 1):
+        pass
     warm = time.perf_counter() - start
+    start = time.perf_counter()
+    for clip in generate_clips(args.num, seed=args.seed + 2):
+        clip.prepare()
+    prepared = time.perf_counter() - start
     print(
         json.dumps(
             {
                 "clips": args.num,
                 "frames_at_30hz": frames,
                 "clips_per_s_cold": round(args.num / cold, 1),
-                "clips_per_s_warm_with_prepare": round(args.num / warm, 1),
+                "clips_per_s_warm": round(args.num / warm, 1),
+                "clips_per_s_warm_with_prepare": round(args.num / prepared, 1),
             }
         )
     )

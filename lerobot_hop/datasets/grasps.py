@@ -144,9 +144,18 @@ def _close(
 
 
 def in_contact(scene_sd: np.ndarray, kind: str) -> bool:
-    """Thumb and another digit touch: scene_sd is (21,) keypoint distances to the object surface."""
-    others = (6, 7, 8, 10, 11, 12, 14, 15, 16, 18, 19, 20) if kind in ("power", "lateral") else (7, 8, 11, 12)
-    return bool(scene_sd[4] < CONTACT_RANGE and np.min(scene_sd[list(others)]) < CONTACT_RANGE)
+    """Thumb and another digit touch: scene_sd is (21,) keypoint distances to the object surface.
+
+    Precision grasps touch with the fingertips; power and lateral grasps also with the last
+    phalanges (thumb IP joint, finger DIP and PIP joints).
+    """
+    if kind in ("power", "lateral"):
+        thumb, others = (3, 4), (6, 7, 8, 10, 11, 12, 14, 15, 16, 18, 19, 20)
+    else:
+        thumb, others = (4,), (7, 8, 11, 12)
+    return bool(
+        np.min(scene_sd[list(thumb)]) < CONTACT_RANGE and np.min(scene_sd[list(others)]) < CONTACT_RANGE
+    )
 
 
 def plan_grasp(
@@ -173,8 +182,8 @@ def plan_grasp(
         approach = _rodrigues(UP, rng.uniform(0.8, 1.7)) @ radial  # palm faces the object, thumb up
         y = _rodrigues(approach, rng.uniform(-0.25, 0.25)) @ UP
         rot = _frame(np.cross(y, -approach), y)
-        pre = np.concatenate([_finger_posture(0.1, 0.15, 0.1, 0.05), _thumb(1.0, 0.55, 0.0, 0.1, 0.1)])
-        closed = np.concatenate([_finger_posture(1.5, 1.7, 1.1), _thumb(1.0, 0.55, 0.6, 0.9, 0.9)])
+        pre = np.concatenate([_finger_posture(0.1, 0.15, 0.1, 0.05), _thumb(1.4, 0.2, 0.0, 0.1, 0.1)])
+        closed = np.concatenate([_finger_posture(1.5, 1.7, 1.1), _thumb(0.6, 1.0, 0.6, 0.9, 0.9)])  # opposes
         anchor = np.array([0.085 * s, -0.005 * s, 0.0])
         z = max(center[2] - obj.height / 2 + obj.height * rng.uniform(0.35, 0.6), table_height + 0.055 * s)
         target = np.array([center[0], center[1], min(z, top - 0.02)])
@@ -234,11 +243,8 @@ def plan_grasp(
     position = _approach(scene, shape, rot, pre, anchor, target, approach)
     if position is None:
         return None
-    if kind == "power":  # now that the object is in the palm, aim the thumb at its axis
-        aimed = pre.copy()
-        aimed[18] = thumb_roll_towards(pre, shape, rot.T @ (target - position))
-        if scene.free(_hand_points(shape, aimed) @ rot.T + position):
-            pre, closed[18] = aimed, aimed[18]
+    if kind != "lateral":  # now that the object is in reach, the thumb turns its sweep through it
+        closed[18] = thumb_roll_towards(closed, shape, rot.T @ (target - position))
     posture = _close(scene, shape, rot, position, pre, closed)
     kp_world = local_keypoints(shape, posture) @ rot.T + position
     if not in_contact(scene.object_sd(kp_world), kind):
