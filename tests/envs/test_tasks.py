@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 from env_helpers import gl_available, requires_gl
 from gymnasium.utils.env_checker import check_env
+from scipy.spatial import Delaunay
 
 from lerobot_hop.envs.experts import GraspLiftExpert
-from lerobot_hop.envs.objects import HELDOUT_OBJECTS, MAX_HULL_VERTICES, TRAIN_OBJECTS
+from lerobot_hop.envs.objects import HELDOUT_OBJECTS, MAX_HULL_VERTICES, TRAIN_OBJECTS, object_spec
 from lerobot_hop.features import NUM_POINTS, dataset_features
 from lerobot_hop.robot import NUM_JOINTS
 
@@ -90,13 +91,39 @@ def test_object_sets_and_collision_hulls(make_env):
     names = {heldout.reset(seed=s)[1]["variant"] for s in range(12)}
     assert names <= {o.name for o in HELDOUT_OBJECTS} and len(names) > 2
     assert not names & {o.name for o in TRAIN_OBJECTS}
+    for name, parts in (("024_bowl", 25), ("025_mug", 1)):
+        env = make_env("hop_grasp_lift", objects=(name,))
+        env.reset(seed=0)
+        assert len(env.object_geoms) == parts  # the bowl is decomposed so its inside stays open
+        assert env.model.body_mass[env.object_body] == pytest.approx(object_spec(name).mass)
+        for geom in env.object_geoms:
+            # MuJoCo's maxhullvert caps each collision hull, so contact cost stays bounded
+            hull_vertices = int(env.model.mesh_graph[env.model.mesh_graphadr[env.model.geom_dataid[geom]]])
+            assert 4 <= hull_vertices <= MAX_HULL_VERTICES
+
+
+def test_bowl_collision_keeps_its_cavity(make_env):
+    """The thumb-inside rim grasp needs the bowl's inside free: no convex piece may fill it."""
     env = make_env("hop_grasp_lift", objects=("024_bowl",))
     env.reset(seed=0)
-    hull = env.model.mesh("object_hull").id
-    assert env.model.mesh_graphadr[hull] >= 0 and env.model.mesh_vertnum[hull] <= 1024
-    assert env.model.body_mass[env.object_body] == pytest.approx(0.147)
-    # the collision hull is capped (MuJoCo's maxhullvert), so contact cost stays bounded
-    assert int(env.model.mesh_graph[env.model.mesh_graphadr[hull]]) <= MAX_HULL_VERTICES
+    bottom = env.object_pose()[0]
+    cavity = bottom + np.array([0.0, 0.0, 0.035])
+    assert not any(_in_hull(env, int(g), cavity) for g in env.object_geoms)
+    # ... while the pieces together still reach the rim all round
+    corners = np.concatenate([_hull_world(env, int(g)) for g in env.object_geoms])
+    radius = np.linalg.norm(corners[:, :2] - bottom[:2], axis=1)
+    assert radius.max() > 0.075 and np.ptp(corners[:, 2]) > 0.05
+
+
+def _hull_world(env, geom: int) -> np.ndarray:
+    mesh = env.model.geom_dataid[geom]
+    start, count = env.model.mesh_vertadr[mesh], env.model.mesh_vertnum[mesh]
+    local = env.model.mesh_vert[start : start + count]
+    return local @ env.data.geom_xmat[geom].reshape(3, 3).T + env.data.geom_xpos[geom]
+
+
+def _in_hull(env, geom: int, point: np.ndarray) -> bool:
+    return bool(Delaunay(_hull_world(env, geom)).find_simplex(point) >= 0)
 
 
 def test_disturbance_pushes_only_a_held_object(make_env):
