@@ -77,7 +77,7 @@ class Table:
     size_xy: tuple[float, float] = (0.6, 1.0)
 
 
-@dataclass
+@dataclass(eq=False)  # arrays have no single truth value: clips compare by identity
 class HandObjectClip:
     """A human hand-object interaction: see the module docstring for frames and units.
 

@@ -50,6 +50,7 @@ def test_clips_are_varied(noisy_clips):
     assert len({n["grasp"] for n in notes}) >= 3
     assert len({c.source.object_name for c in noisy_clips}) >= 12
     assert len({n["hand_scale"] for n in notes}) >= N // 2
+    assert len({c.keypoints[0].tobytes() for c in noisy_clips}) == N
     assert sum(n["task"] not in ("lift_hold", "pick_place") for n in notes) >= N // 2
 
 
