@@ -28,6 +28,8 @@ CLEARANCE = 0.010  # keypoints are joint centres: the skin is ~1 cm out
 TABLE_CLEARANCE = 0.012
 CONTACT_RANGE = 0.02
 UP = np.array([0.0, 0.0, 1.0])
+# Palm-surface samples (hand frame, mean hand) so the palm cannot pass through thin objects.
+_PALM = np.array([[0.05, 0.0, -0.008], [0.07, 0.02, -0.008], [0.07, -0.02, -0.008], [0.03, 0.0, -0.008]])
 
 
 @dataclass
@@ -57,7 +59,8 @@ def relaxed_posture(rng: np.random.Generator) -> np.ndarray:
     return q + rng.normal(0.0, 0.04, size=q.shape)
 
 
-def _frame(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+def frame_from_axes(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Rotation whose columns are x, y orthogonalised against x, and their cross product."""
     x = x / np.linalg.norm(x)
     y = y - y.dot(x) * x
     y = y / np.linalg.norm(y)
@@ -66,16 +69,17 @@ def _frame(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def _align(src_a: np.ndarray, src_b: np.ndarray, dst_a: np.ndarray, dst_b: np.ndarray) -> np.ndarray:
     """Rotation taking direction src_a onto dst_a, and src_b as close as possible to dst_b."""
-    return _frame(dst_a, dst_b) @ _frame(src_a, src_b).T
+    return frame_from_axes(dst_a, dst_b) @ frame_from_axes(src_a, src_b).T
 
 
-def _rodrigues(axis: np.ndarray, angle: float) -> np.ndarray:
+def axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation matrix about ``axis`` by ``angle`` (Rodrigues)."""
     axis = axis / np.linalg.norm(axis)
     k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
     return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
 
 
-class _Scene:
+class Scene:
     """Signed distances of world points to the object and the table top."""
 
     def __init__(self, obj: ObjectModel, pose: np.ndarray, table_height: float):
@@ -98,9 +102,6 @@ def _with_bone_midpoints(points: np.ndarray, chain: tuple[int, ...]) -> np.ndarr
     return np.concatenate([sel, mids], axis=-2)
 
 
-_PALM = np.array([[0.05, 0.0, -0.008], [0.07, 0.02, -0.008], [0.07, -0.02, -0.008], [0.03, 0.0, -0.008]])
-
-
 def _hand_points(shape: HandShape, posture: np.ndarray) -> np.ndarray:
     """Keypoints plus bone midpoints and palm samples (hand frame), for collision checks."""
     kp = local_keypoints(shape, posture)
@@ -109,8 +110,8 @@ def _hand_points(shape: HandShape, posture: np.ndarray) -> np.ndarray:
     return np.concatenate([*parts, np.broadcast_to(_PALM * shape.scale, (*kp.shape[:-2], 4, 3))], axis=-2)
 
 
-def _approach(
-    scene: _Scene, shape: HandShape, rot: np.ndarray, posture: np.ndarray, anchor_h: np.ndarray,
+def approach_until_contact(
+    scene: Scene, shape: HandShape, rot: np.ndarray, posture: np.ndarray, anchor_h: np.ndarray,
     target_w: np.ndarray, approach: np.ndarray,
 ) -> np.ndarray | None:  # fmt: skip
     """Wrist position after sliding along ``approach`` until the pre-shape would touch, stopping
@@ -126,7 +127,7 @@ def _approach(
 
 
 def _close(
-    scene: _Scene, shape: HandShape, rot: np.ndarray, pos: np.ndarray, pre: np.ndarray, closed: np.ndarray
+    scene: Scene, shape: HandShape, rot: np.ndarray, pos: np.ndarray, pre: np.ndarray, closed: np.ndarray
 ) -> np.ndarray:
     """Curl each digit from ``pre`` towards ``closed`` until it touches the object or the table."""
     c = np.linspace(0.0, 1.0, 25)
@@ -167,7 +168,7 @@ def plan_grasp(
     table_height: float,
 ) -> Grasp | None:
     """A grasp of the given type on the object resting at ``pose``, or None when it does not fit."""
-    scene = _Scene(obj, pose, table_height)
+    scene = Scene(obj, pose, table_height)
     center = pose[:3, :3] @ obj.center + pose[:3, 3]
     top = center[2] + obj.height / 2
     radial = np.array([center[0], center[1], 0.0])
@@ -179,9 +180,9 @@ def plan_grasp(
     if kind == "power":
         if obj.height < 0.08 or obj.minor_width > 0.11:
             return None
-        approach = _rodrigues(UP, rng.uniform(0.8, 1.7)) @ radial  # palm faces the object, thumb up
-        y = _rodrigues(approach, rng.uniform(-0.25, 0.25)) @ UP
-        rot = _frame(np.cross(y, -approach), y)
+        approach = axis_angle(UP, rng.uniform(0.8, 1.7)) @ radial  # palm faces the object, thumb up
+        y = axis_angle(approach, rng.uniform(-0.25, 0.25)) @ UP
+        rot = frame_from_axes(np.cross(y, -approach), y)
         pre = np.concatenate([_finger_posture(0.1, 0.15, 0.1, 0.05), _thumb(1.4, 0.2, 0.0, 0.1, 0.1)])
         closed = np.concatenate([_finger_posture(1.5, 1.7, 1.1), _thumb(0.6, 1.0, 0.6, 0.9, 0.9)])  # opposes
         anchor = np.array([0.085 * s, -0.005 * s, 0.0])
@@ -211,10 +212,10 @@ def plan_grasp(
             rot = _align(kp[4] - kp[8], np.array([0.0, 0.0, -1.0]), axis, down)
             anchor = (kp[4] + kp[8]) / 2
         else:
-            axis = _rodrigues(UP, rng.uniform(-0.7, 0.7)) @ np.cross(UP, radial)
+            axis = axis_angle(UP, rng.uniform(-0.7, 0.7)) @ np.cross(UP, radial)
             rot = _align(np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, -1.0]), axis, down)
             anchor = np.array([0.07 * s, 0.0, kp[8, 2]])
-        rot = _rodrigues(rot[:, 1], rng.uniform(0.0, 0.4)) @ rot
+        rot = axis_angle(rot[:, 1], rng.uniform(0.0, 0.4)) @ rot
         depth = min(0.025, 0.45 * obj.height) if kind == "precision" else 0.5 * obj.height
         target = np.array([center[0], center[1], max(top - depth, table_height + TABLE_CLEARANCE)])
     elif kind == "lateral":
@@ -230,7 +231,7 @@ def plan_grasp(
         kp = local_keypoints(shape, pre)
         axis = minor if np.cross(minor, UP).dot(radial) > 0 else -minor
         forward = np.cross(axis, UP)
-        fingers = _rodrigues(axis, rng.uniform(0.6, 1.0)) @ forward  # pointing down and away
+        fingers = axis_angle(axis, rng.uniform(0.6, 1.0)) @ forward  # pointing down and away
         rot = _align(kp[4] - anvil, np.array([1.0, 0.0, 0.0]), axis, fingers)
         anchor = anvil + (kp[4] - anvil) / np.linalg.norm(kp[4] - anvil) * (obj.minor_width / 2 + 0.004)
         target = np.array([center[0], center[1], top - 0.02])
@@ -240,7 +241,7 @@ def plan_grasp(
     if kind == "power":
         pre[18] = thumb_roll_towards(pre, shape, anchor + np.array([0.0, 0.0, -0.05]))
         closed[18] = pre[18]
-    position = _approach(scene, shape, rot, pre, anchor, target, approach)
+    position = approach_until_contact(scene, shape, rot, pre, anchor, target, approach)
     if position is None:
         return None
     if kind != "lateral":  # now that the object is in reach, the thumb turns its sweep through it

@@ -55,6 +55,14 @@ class ObjectModel:
     hull_faces: np.ndarray  # (F, 3)
     licence: str
     tree: cKDTree = field(init=False, repr=False)
+    # derived from the points when built:
+    minor_axis: np.ndarray = field(init=False, repr=False)  # narrowest horizontal direction (x, y)
+    major_axis: np.ndarray = field(init=False, repr=False)
+    minor_width: float = field(init=False)  # extent along minor_axis, metres
+    major_width: float = field(init=False)
+    center: np.ndarray = field(init=False, repr=False)  # bounding-box centre
+    height: float = field(init=False)
+    bottom: float = field(init=False)  # lowest z (the table contact when resting)
 
     def __post_init__(self) -> None:
         self.tree = cKDTree(self.points)
@@ -63,7 +71,7 @@ class ObjectModel:
         dirs = np.stack([np.cos(angles), np.sin(angles)], axis=1)
         widths = np.ptp(xy @ dirs.T, axis=0)
         k = int(np.argmin(widths))
-        self.minor_axis = dirs[k]  # narrowest horizontal direction (unit, object frame)
+        self.minor_axis = dirs[k]
         self.major_axis = np.array([-dirs[k][1], dirs[k][0]])
         self.minor_width = float(widths[k])
         self.major_width = float(np.ptp(xy @ self.major_axis))

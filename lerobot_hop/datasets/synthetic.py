@@ -26,8 +26,10 @@ from lerobot_hop.datasets.grasps import (
     GRASP_TYPES,
     TABLE_CLEARANCE,
     Grasp,
-    _frame,
-    _rodrigues,
+    Scene,
+    approach_until_contact,
+    axis_angle,
+    frame_from_axes,
     plan_grasp,
     relaxed_posture,
 )
@@ -210,7 +212,7 @@ def _sample_xy(
 
 def _resting_pose(obj: ObjectModel, xy: np.ndarray, yaw: float, table_height: float) -> np.ndarray:
     """Object pose standing on the table with its bounding-box centre above xy."""
-    rot = _rodrigues(UP, yaw)
+    rot = axis_angle(UP, yaw)
     pos = np.array([*xy, table_height - obj.bottom]) - rot @ np.array([obj.center[0], obj.center[1], 0.0])
     return _pose(rot, pos)
 
@@ -223,7 +225,7 @@ def _center_pose(obj_pose: np.ndarray, obj: ObjectModel) -> np.ndarray:
 
 def _random_rotation(rng: np.random.Generator, max_angle: float) -> np.ndarray:
     axis = rng.normal(size=3)
-    return _rodrigues(axis, rng.uniform(0, max_angle))
+    return axis_angle(axis, rng.uniform(0, max_angle))
 
 
 def _reach_and_grasp(tl: _Timeline, grasp: Grasp, rng: np.random.Generator) -> None:
@@ -269,7 +271,7 @@ def _manipulate(
         if task == "pick_place":
             xy = _sample_xy(rng, config, near=xy0, dist=(0.1, 0.3))
             yaw = yaw0 + rng.uniform(-0.8, 0.8)
-            tl.carry(rng.uniform(0.8, 1.5), at(_rodrigues(UP, yaw), [*xy, lift]), off)
+            tl.carry(rng.uniform(0.8, 1.5), at(axis_angle(UP, yaw), [*xy, lift]), off)
             place(xy, yaw)
         elif task == "lift_hold":
             tl.hold(rng.uniform(0.3, 1.0))
@@ -277,7 +279,7 @@ def _manipulate(
                 return False  # the video ends with the object still in the air
             place(xy0, yaw0)
         else:
-            direction = _rodrigues(UP, rng.uniform(0, 2 * np.pi)) @ np.array([1.0, 0.0, 0.0])
+            direction = axis_angle(UP, rng.uniform(0, 2 * np.pi)) @ np.array([1.0, 0.0, 0.0])
             amplitude = rng.uniform(0.02, 0.05)
             for k in range(int(rng.integers(3, 6))):
                 sign = 1 if k % 2 == 0 else -1
@@ -294,8 +296,8 @@ def _manipulate(
         lift = h + rng.uniform(0.28, 0.38)
         tl.carry(rng.uniform(0.9, 1.4), at(start[:3, :3], [*xy, lift]), off)
         if task == "pour":
-            spout = _rodrigues(UP, rng.uniform(0, 2 * np.pi)) @ np.array([1.0, 0.0, 0.0])
-            tilt = _rodrigues(np.cross(UP, spout), rng.uniform(1.4, 2.1))
+            spout = axis_angle(UP, rng.uniform(0, 2 * np.pi)) @ np.array([1.0, 0.0, 0.0])
+            tilt = axis_angle(np.cross(UP, spout), rng.uniform(1.4, 2.1))
         else:
             tilt = _random_rotation(rng, 1.6)
         upright = tl.object_pose[:3, :3]
@@ -306,7 +308,7 @@ def _manipulate(
         return True
     if task == "turn":
         yaw = rng.choice([-1, 1]) * rng.uniform(0.5, 1.5)
-        tl.carry(rng.uniform(0.8, 1.5), at(_rodrigues(UP, yaw) @ start[:3, :3], start[:3, 3]), off)
+        tl.carry(rng.uniform(0.8, 1.5), at(axis_angle(UP, yaw) @ start[:3, :3], start[:3, 3]), off)
         return True
     if task == "slide":
         xy = _sample_xy(rng, config, near=xy0, dist=(0.1, 0.25))
@@ -319,26 +321,24 @@ def _push(
     tl: _Timeline, obj: ObjectModel, shape: HandShape, rng: np.random.Generator, config: SyntheticConfig
 ) -> bool:
     """Non-prehensile: fingers against the object's side, shove it across the table, withdraw."""
-    from lerobot_hop.datasets.grasps import _approach, _Scene
-
     h = config.table.height
     center = _center_pose(tl.object_pose, obj)[:3, 3]
     radial = center * np.array([1.0, 1.0, 0.0]) / np.linalg.norm(center[:2])
     for _ in range(8):
-        u = _rodrigues(UP, rng.uniform(-1.2, 1.2)) @ radial
+        u = axis_angle(UP, rng.uniform(-1.2, 1.2)) @ radial
         distance = rng.uniform(0.08, 0.2)
         end = center[:2] + distance * u[:2]
         if np.linalg.norm(end) <= config.reach[1] + 0.05:
             break
     else:
         return False
-    rot = _rodrigues(np.cross(u, UP), rng.uniform(-0.4, 0.4)) @ _frame(-UP, np.cross(u, UP))
+    rot = axis_angle(np.cross(u, UP), rng.uniform(-0.4, 0.4)) @ frame_from_axes(-UP, np.cross(u, UP))
     posture = np.concatenate([[0.0, 0.2, 0.2, 0.1] * 4, [0.5, 0.3, 0.0, 0.0, 0.1, 0.1]])
     kp = local_keypoints(shape, posture)
     wrist_z = h + TABLE_CLEARANCE + 0.004 - (kp @ rot.T)[:, 2].min()
     anchor = kp[[8, 12, 16]].mean(axis=0)
     target = np.array([center[0], center[1], wrist_z + (rot @ anchor)[2]])
-    position = _approach(_Scene(obj, tl.object_pose, h), shape, rot, posture, anchor, target, u)
+    position = approach_until_contact(Scene(obj, tl.object_pose, h), shape, rot, posture, anchor, target, u)
     if position is None:
         return False
     tl.hand(rng.uniform(0.8, 1.4), rot, position - u * rng.uniform(0.06, 0.12) + UP * 0.02, posture)
@@ -414,7 +414,7 @@ def generate_clip(seed: int, index: int = 0, config: SyntheticConfig = Synthetic
             if grasp is None:
                 continue  # this object does not fit this hand here: draw another scene
         start_rot = _random_rotation(rng, 0.4) @ (
-            grasp.rotation if grasp else _frame(np.array([1.0, 0, -1]), np.array([0, 1.0, 0]))
+            grasp.rotation if grasp else frame_from_axes(np.array([1.0, 0, -1]), np.array([0, 1.0, 0]))
         )
         start_pos = np.array([*(xy * rng.uniform(0.45, 0.7)), h + rng.uniform(0.2, 0.35)])
         tl = _Timeline(config.fps, start_rot, start_pos, relaxed_posture(rng), pose)
