@@ -12,7 +12,9 @@ Measured:
   diffusion runs it once per `n_action_steps` calls, so its chunk time is reported too);
 - train (model): forward + backward + AdamW step on an in-memory batch, samples/s;
 - train (reader + model): the same fed by LeRobotDataset + DataLoader (num_workers 0) from a dataset
-  on disk with each policy's delta_timestamps, samples/s.
+  on disk with each policy's delta_timestamps, samples/s; once with LeRobot's reader and once with
+  `lerobot_hop.policies.hop.fast_reader` (identical items, what `python -m lerobot_hop.policies.hop.train`
+  uses).
 """
 
 import argparse
@@ -31,6 +33,7 @@ from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
 from lerobot.policies.factory import make_pre_post_processors
 
+from lerobot_hop.policies.hop import fast_reader
 from lerobot_hop.policies.hop.configuration_hop import HOPConfig
 from lerobot_hop.policies.hop.modeling_hop import HOPPolicy
 
@@ -161,7 +164,16 @@ def write_dataset(policy_name: str, root: Path, episodes: int = 8, length: int =
     dataset.finalize()
 
 
-def train_with_reader(policy_name: str, root: Path, batch_size: int, steps: int) -> float:
+def train_with_reader(policy_name: str, root: Path, batch_size: int, steps: int, fast: bool) -> float:
+    if fast:
+        fast_reader.enable()
+    try:
+        return _train_with_reader(policy_name, root, batch_size, steps)
+    finally:
+        fast_reader.disable()
+
+
+def _train_with_reader(policy_name: str, root: Path, batch_size: int, steps: int) -> float:
     policy = make_policy(policy_name).train()
     meta = LeRobotDataset(f"bench/{policy_name}", root=root).meta
     delta = resolve_delta_timestamps(policy.config, meta)
@@ -200,7 +212,10 @@ def main() -> None:
                 "latency": latency(name, args.calls),
                 "train_model_samples_per_s": train_model_only(name, args.batch_size, args.train_steps),
                 "train_reader_samples_per_s": train_with_reader(
-                    name, root, args.batch_size, args.train_steps
+                    name, root, args.batch_size, args.train_steps, fast=False
+                ),
+                "train_fast_reader_samples_per_s": train_with_reader(
+                    name, root, args.batch_size, args.train_steps, fast=True
                 ),
             }
 
@@ -218,6 +233,10 @@ def main() -> None:
         ),
         ("train, in-memory batch (samples/s)", lambda r: f"{r['train_model_samples_per_s']:.0f}"),
         ("train, LeRobotDataset reader (samples/s)", lambda r: f"{r['train_reader_samples_per_s']:.0f}"),
+        (
+            "train, same + hop fast_reader (samples/s)",
+            lambda r: f"{r['train_fast_reader_samples_per_s']:.0f}",
+        ),
     ]
     print(f"| metric (CPU, {args.threads} threads, batch {args.batch_size}) | hop | diffusion |")
     print("|---|---|---|")
