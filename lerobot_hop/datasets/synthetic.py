@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
+from functools import cache
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -165,31 +166,16 @@ def _sample_object(rng: np.random.Generator, config: SyntheticConfig) -> ObjectM
     kind = rng.choice(["box", "cylinder", "sphere"], p=[0.4, 0.4, 0.2])
     r = lambda lo, hi: round(float(rng.uniform(lo, hi)) / 0.005) * 0.005  # noqa: E731  (cache-friendly sizes)
     if kind == "box":
-        return _cached_box((r(0.03, 0.08), r(0.04, 0.12), r(0.04, 0.2)))
+        return _cached(box_object, (r(0.03, 0.08), r(0.04, 0.12), r(0.04, 0.2)))
     if kind == "cylinder":
-        return _cached_cylinder(r(0.02, 0.045), r(0.06, 0.22))
-    return _cached_sphere(r(0.025, 0.05))
+        return _cached(cylinder_object, r(0.02, 0.045), r(0.06, 0.22))
+    return _cached(sphere_object, r(0.025, 0.05))
 
 
-_PRIMITIVES: dict[tuple, ObjectModel] = {}
-
-
-def _cached(key: tuple, make) -> ObjectModel:
-    if key not in _PRIMITIVES:
-        _PRIMITIVES[key] = make()
-    return _PRIMITIVES[key]
-
-
-def _cached_box(size):
-    return _cached(("box", size), lambda: box_object(size))
-
-
-def _cached_cylinder(radius, height):
-    return _cached(("cyl", radius, height), lambda: cylinder_object(radius, height))
-
-
-def _cached_sphere(radius):
-    return _cached(("sph", radius), lambda: sphere_object(radius))
+@cache
+def _cached(make, *size) -> ObjectModel:
+    """Primitives are drawn on a 5 mm grid, so each size is sampled and indexed once per process."""
+    return make(*size)
 
 
 def _sample_xy(
@@ -367,7 +353,8 @@ def _add_noise(keypoints, object_pose, rng: np.random.Generator, noise: NoiseCon
         padded = np.concatenate([x[:1], x, x[-1:]])
         return (padded[:-2] + padded[1:-1] + padded[2:]) / 3
 
-    jitter = smooth(np.clip(rng.normal(0, noise.keypoint_std * 1.6, size=keypoints.shape), -2, 2))
+    # averaging 3 frames divides the spread by ~1.6: draw wider, smooth, then truncate at 2 sigma
+    jitter = smooth(rng.normal(0, noise.keypoint_std * 1.6, size=keypoints.shape))
     jitter = np.clip(jitter, -2 * noise.keypoint_std, 2 * noise.keypoint_std)
     ray = keypoints[:, :1] - camera
     ray /= np.linalg.norm(ray, axis=-1, keepdims=True)
