@@ -37,9 +37,11 @@ class RetargetConfig:
     time and replayed at 20 Hz. The Allegro servos top out near 0.7 rad/s (0.7 N m against 1 N m s
     of joint damping) while human fingers close and open at 2-3 rad/s, so at s = 1 most grasps
     and releases fall behind by more than 3 cm; s = 2 keeps them trackable.
-    table_clearance: targets below the clip's table top + this are raised to it. Human fingertip
-    keypoints sit ~1 cm above a table they touch; the robot's 1.2 cm-radius fingertips would then
-    press into it and every such attempt would be pruned for a contact the human made on purpose.
+    table_clearance: in frames where a target is below the clip's table top + this, all the
+    frame's targets are raised together until none is (a rigid lift keeps the hand's shape;
+    clamping single keypoints distorts it into unreachable poses). Human fingertip keypoints sit
+    ~1 cm above a table they touch; the robot's 1.2 cm-radius fingertips would press into it and
+    every such attempt would be pruned for a contact the human made on purpose.
     """
 
     mapping: MappingConfig = field(default_factory=MappingConfig)
@@ -97,7 +99,7 @@ class ClipRetargeter:
         self.targets = self.mapping.targets(clip.keypoints)  # (T, K, 3), clip frame
         table = clip.table or Table()
         floor = table.height + config.table_clearance
-        self.targets[..., 2] = np.maximum(self.targets[..., 2], floor)
+        self.targets[..., 2] += np.maximum(floor - self.targets[..., 2].min(axis=1), 0.0)[:, None]
         self.optimizer = StepOptimizer(self.mapping.robot_keypoints, self.mapping.weights, config.optimizer)
         self.table_xy = table.center_xy
         hull = clip.object_vertices if clip.object_vertices is not None else clip.object_points
@@ -151,6 +153,7 @@ class ClipRetargeter:
             "steps_simulated": done,
             "num_frames": n,
             "max_error": float(errors[:done].max()),
+            "worst_keypoint": self.mapping.robot_keypoints[int(errors[:done].max(axis=0).argmax())],
             "mean_error": float(errors[:done].max(axis=1).mean()),
             "optimizer_evals": opt.evaluations - evaluations,
         }
