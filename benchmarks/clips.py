@@ -21,10 +21,13 @@ def main() -> None:
     start = time.perf_counter()
     frames = sum(clip.num_frames for clip in generate_clips(args.num, seed=args.seed))
     cold = time.perf_counter() - start  # includes loading each YCB mesh once
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for _ in generate_clips(args.num, seed=args.seed + 1):
         pass
-    warm = time.perf_counter() - start
+    warm, warm_cpu = (
+        time.perf_counter() - start,
+        time.process_time() - cpu,
+    )  # CPU time: robust to a busy machine
     start = time.perf_counter()
     for clip in generate_clips(args.num, seed=args.seed + 2):
         clip.prepare()
@@ -36,6 +39,7 @@ def main() -> None:
                 "frames_at_30hz": frames,
                 "clips_per_s_cold": round(args.num / cold, 1),
                 "clips_per_s_warm": round(args.num / warm, 1),
+                "clips_per_cpu_s_warm": round(args.num / warm_cpu, 1),
                 "clips_per_s_warm_with_prepare": round(args.num / prepared, 1),
             }
         )
