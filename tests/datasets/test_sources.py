@@ -6,6 +6,9 @@ import numpy as np
 import pytest
 import yaml
 from dataset_helpers import box_points, hand_trajectory, object_trajectory, random_transform
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 from scipy.spatial.transform import Rotation
 
 from lerobot_hop.datasets import ClipError, Table
@@ -250,3 +253,40 @@ def test_fit_rigid_recovers_transforms():
     poses = np.stack([random_transform(rng) for _ in range(5)])
     ref = box_points(30)
     np.testing.assert_allclose(fit_rigid(ref, np.stack([apply(p, ref) for p in poses])), poses, atol=1e-9)
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    drop=st.sets(st.sampled_from(["timestamps", "fps", "object_pose", "valid"])),
+    overrides=st.dictionaries(
+        st.sampled_from(
+            ["keypoints", "fps", "valid", "object_points", "object_pose", "camera_to_world", "units"]
+        ),
+        st.one_of(
+            st.text(max_size=3),
+            st.floats(allow_nan=True, allow_infinity=True),
+            hnp.arrays(
+                st.sampled_from([np.float64, np.int8, np.bool_, "U2"]),
+                hnp.array_shapes(max_dims=3, max_side=T + 1),
+                elements=None,
+            ),
+        ),
+        max_size=3,
+    ),
+)
+def test_pipeline_npz_any_content_loads_or_raises_clip_error(tmp_path, drop, overrides):
+    arrays = {
+        "keypoints": hand_trajectory(T),
+        "fps": 30.0,
+        "valid": np.ones(T, bool),
+        "object_points": box_points(),
+        "object_pose": object_trajectory(T),
+        "frame": "camera",
+    }
+    arrays = {k: v for k, v in arrays.items() if k not in drop} | overrides
+    np.savez(tmp_path / "fuzz.npz", **arrays)
+    try:
+        clip = load_pipeline_npz(tmp_path / "fuzz.npz")
+    except ClipError:
+        return
+    assert clip.keypoints.shape[1:] == (21, 3) and np.all(np.isfinite(clip.keypoints))

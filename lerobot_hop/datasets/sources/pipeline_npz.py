@@ -54,6 +54,17 @@ def _text(data, key: str, default: str) -> str:
     return str(data[key]) if key in data else default
 
 
+def _numeric(data, key: str, clip_id: str) -> np.ndarray:
+    """A stored array as float64, or ClipError when it holds no finite numbers of a numeric type."""
+    value = data[key]
+    if value.dtype.kind not in "biuf":
+        raise ClipError(clip_id, f"{key} must be numeric, got dtype {value.dtype}")
+    value = value.astype(np.float64)
+    if key not in ("keypoints", "object_points") and not np.all(np.isfinite(value)):
+        raise ClipError(clip_id, f"{key} has NaN or inf values")
+    return value
+
+
 def load_pipeline_npz(
     path: str | Path, table: Table | None = DEFAULT_TABLE, target_xy: tuple[float, float] | None = None
 ) -> HandObjectClip:
@@ -68,11 +79,8 @@ def load_pipeline_npz(
     for key in ("keypoints", "object_points"):
         if key not in data:
             raise ClipError(clip_id, f"missing required array {key!r}")
-    try:
-        keypoints = np.asarray(data["keypoints"], dtype=np.float64)
-        points = np.asarray(data["object_points"], dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ClipError(clip_id, "keypoints and object_points must be numeric arrays") from None
+    keypoints = _numeric(data, "keypoints", clip_id)  # may hold NaN where `valid` is False
+    points = _numeric(data, "object_points", clip_id)
     if keypoints.ndim != 3 or keypoints.shape[1:] != (21, 3):
         raise ClipError(clip_id, f"keypoints must have shape (T, 21, 3), got {keypoints.shape}")
     t = len(keypoints)
@@ -87,13 +95,13 @@ def load_pipeline_npz(
     elif order != "openpose":
         raise ClipError(clip_id, f"joint_order must be 'openpose' or 'mano_native', got {order!r}")
     if "timestamps" in data:
-        timestamps = data["timestamps"]
-    elif "fps" in data and np.ndim(data["fps"]) == 0 and float(data["fps"]) > 0:
+        timestamps = _numeric(data, "timestamps", clip_id)
+    elif "fps" in data and np.ndim(data["fps"]) == 0 and _numeric(data, "fps", clip_id) > 0:
         timestamps = np.arange(t) / float(data["fps"])
     else:
         raise ClipError(clip_id, "needs timestamps (T,) or a positive scalar fps")
     if "valid" in data:
-        valid = np.asarray(data["valid"]).astype(bool).reshape(-1)
+        valid = _numeric(data, "valid", clip_id) != 0
         if valid.shape != (t,) or not valid.any():
             raise ClipError(clip_id, "valid must be (T,) with at least one True")
         keypoints = fill_gaps(keypoints, valid)
@@ -101,11 +109,13 @@ def load_pipeline_npz(
         if points.shape[0] != t or points.shape[2] != 3:
             raise ClipError(clip_id, f"per-frame object_points must be (T, N, 3), got {points.shape}")
         points = points * scale
+        if not np.all(np.isfinite(points)):
+            raise ClipError(clip_id, "object_points has NaN or inf values")
         reference = points[0] - points[0].mean(axis=0)
         pose = fit_rigid(reference, points)
         points = reference
     elif "object_pose" in data:
-        pose = np.asarray(data["object_pose"], dtype=np.float64).copy()
+        pose = _numeric(data, "object_pose", clip_id)
         if pose.shape != (t, 4, 4):
             raise ClipError(clip_id, f"object_pose must be (T, 4, 4), got {pose.shape}")
         points = points * scale
@@ -131,9 +141,7 @@ def load_pipeline_npz(
     if frame != "camera":
         raise ClipError(clip_id, f"frame must be 'camera' or 'world', got {frame!r}")
     world = (
-        np.asarray(data["camera_to_world"], dtype=float)
-        if "camera_to_world" in data
-        else world_from_camera_up()
+        _numeric(data, "camera_to_world", clip_id) if "camera_to_world" in data else world_from_camera_up()
     )
     if world.shape != (4, 4):
         raise ClipError(clip_id, f"camera_to_world must be 4x4, got {world.shape}")
