@@ -5,7 +5,8 @@ Both policies see the same synthetic data: 23-D joint state and action, a 100-po
 since it refuses state-only input). Diffusion uses a CPU-sized UNet (down_dims 64/128/256; the default
 is 266M parameters) with LeRobot's default DDPM sampler (100 denoising steps).
 
-    .venv/bin/python benchmarks/policy.py            # prints a table, then one JSON line
+    .venv/bin/python benchmarks/policy.py                       # prints a table, then one JSON line
+    .venv/bin/python benchmarks/policy.py --threads 1 --clock cpu  # on a busy shared machine
 
 Measured:
 - latency: `select_action` at batch 1 with a full 16-step history (HOP runs the model every call;
@@ -38,6 +39,9 @@ from lerobot_hop.policies.hop.configuration_hop import HOPConfig
 from lerobot_hop.policies.hop.modeling_hop import HOPPolicy
 
 STATE_DIM, N_POINTS, FPS = 23, 100, 20
+# Wall clock by default; `--clock cpu` (process CPU time) is robust to other load on a shared machine
+# when torch runs single-threaded (`--threads 1`).
+CLOCK = [time.perf_counter]
 DIFFUSION_DESCRIPTION = "n_obs_steps 2, horizon 16, n_action_steps 8, down_dims [64,128,256], DDPM 100 steps"
 
 
@@ -102,16 +106,16 @@ def latency(policy_name: str, calls: int) -> dict:
     per_call = []
     for _ in range(calls):
         obs = observation(policy_name, rng)
-        start = time.perf_counter()
+        start = CLOCK[0]()
         policy.select_action(obs)
-        per_call.append(time.perf_counter() - start)
+        per_call.append(CLOCK[0]() - start)
     result = {"select_action": percentiles_ms(per_call)}
     if policy_name == "diffusion":  # one model call per n_action_steps select_action calls
         chunk = []
         for _ in range(max(5, calls // policy.config.n_action_steps)):
-            start = time.perf_counter()
+            start = CLOCK[0]()
             policy.predict_action_chunk(obs)
-            chunk.append(time.perf_counter() - start)
+            chunk.append(CLOCK[0]() - start)
         result["action_chunk"] = percentiles_ms(chunk)
     return result
 
@@ -140,10 +144,10 @@ def train_model_only(policy_name: str, batch_size: int, steps: int) -> float:
     optimizer = torch.optim.AdamW(policy.parameters(), lr=1e-4)
     batch = random_train_batch(policy, batch_size)
     train_step(policy, optimizer, batch)  # warm-up
-    start = time.perf_counter()
+    start = CLOCK[0]()
     for _ in range(steps):
         train_step(policy, optimizer, batch)
-    return steps * batch_size / (time.perf_counter() - start)
+    return steps * batch_size / (CLOCK[0]() - start)
 
 
 def write_dataset(policy_name: str, root: Path, episodes: int = 8, length: int = 100) -> None:
@@ -183,10 +187,10 @@ def _train_with_reader(policy_name: str, root: Path, batch_size: int, steps: int
     optimizer = torch.optim.AdamW(policy.parameters(), lr=1e-4)
     batches = iter(loader)
     train_step(policy, optimizer, preprocessor(next(batches)))  # warm-up
-    start = time.perf_counter()
+    start = CLOCK[0]()
     for _ in range(steps):
         train_step(policy, optimizer, preprocessor(next(batches)))
-    return steps * batch_size / (time.perf_counter() - start)
+    return steps * batch_size / (CLOCK[0]() - start)
 
 
 def main() -> None:
@@ -195,11 +199,13 @@ def main() -> None:
     parser.add_argument("--batch-size", type=int, default=64)
     parser.add_argument("--train-steps", type=int, default=10)
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
+    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
+    CLOCK[0] = time.perf_counter if args.clock == "wall" else time.process_time
 
     results: dict = {
-        "machine": {"torch_threads": args.threads, "device": "cpu"},
+        "machine": {"torch_threads": args.threads, "device": "cpu", "clock": args.clock},
         "diffusion_config": DIFFUSION_DESCRIPTION,
         "batch_size": args.batch_size,
     }
@@ -238,7 +244,8 @@ def main() -> None:
             lambda r: f"{r['train_fast_reader_samples_per_s']:.0f}",
         ),
     ]
-    print(f"| metric (CPU, {args.threads} threads, batch {args.batch_size}) | hop | diffusion |")
+    setup = f"CPU, {args.threads} threads, {args.clock} clock, batch {args.batch_size}"
+    print(f"| metric ({setup}) | hop | diffusion |")
     print("|---|---|---|")
     for label, cell in rows:
         print(f"| {label} | {cell(results['hop'])} | {cell(results['diffusion'])} |")
