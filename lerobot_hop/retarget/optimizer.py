@@ -55,11 +55,21 @@ class KeypointObjective:
         pin.updateFramePlacements(self.model, self.data)
         oMf = self.data.oMf
         p = np.array([oMf[f].translation for f in self.kinematics.frame_ids])
-        r = self.weights * (p - targets)  # weighted residuals (K, 3)
-        twists = self.data.J  # (6, nv): linear then angular, world frame at the origin
-        moment = np.cross(p, r)  # (p × r) · ω = (ω × p) · r
-        grad = np.sum(self.mask * (r @ twists[:3] + moment @ twists[3:]), axis=0)
-        return 0.5 * float(np.sum(r * (p - targets))), grad
+        d = p - targets
+        r = self.weights * d  # weighted residuals (K, 3)
+        # g_j = Σ_k mask_kj (v_j · r_k + ω_j · (p_k × r_k)): sum over keypoints first, then one
+        # (nv, 3) dot per joint. J is (6, nv): linear then angular, world frame at the origin.
+        twists = self.data.J
+        sums = self.mask.T @ np.hstack([r, _cross(p, r)])  # (nv, 6)
+        grad = np.einsum("ij,ji->i", sums, twists)
+        return 0.5 * float(np.vdot(r, d)), grad
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise a × b for (K, 3) arrays (np.cross costs several times more at this size)."""
+    a0, a1, a2 = a.T
+    b0, b1, b2 = b.T
+    return np.column_stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 class StepOptimizer:
