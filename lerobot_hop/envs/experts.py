@@ -71,6 +71,10 @@ class ScriptedExpert(abc.ABC):
         self._start: tuple[np.ndarray, np.ndarray] = (self.position, self.hand)
         self._goal: tuple[np.ndarray, np.ndarray] | None = None
 
+    def replan_needed(self, env: HopTaskEnv, finished: int) -> bool:
+        """Called when segment `finished` ends; True restarts the plan from the current state."""
+        return False
+
     def act(self, env: HopTaskEnv) -> np.ndarray:
         if self.index < len(self.segments):
             segment = self.segments[self.index]
@@ -83,6 +87,9 @@ class ScriptedExpert(abc.ABC):
             self.hand = self._start[1] + alpha * (self._goal[1] - self._start[1])
             if self.step_in_segment >= segment.steps:
                 self.index, self.step_in_segment, self._goal = self.index + 1, 0, None
+                if self.replan_needed(env, self.index - 1):
+                    self.rotation, self.segments = self.plan(env)
+                    self.index = 0
         target = np.eye(4)
         target[:3, :3], target[:3, 3] = self.rotation, self.position
         self.command = self.ik.solve(self.command, target, iterations=10)
@@ -99,7 +106,7 @@ class GraspLiftExpert(ScriptedExpert):
 
     clearance = 0.02  # palm face above the object's top
     min_palm_height = 0.13  # the opposed thumb reaches ~0.12 m below the palm origin
-    thumb_offset = -0.035  # palm-frame z of the thumb's inner surface (fingers point along +z)
+    thumb_offset = -0.025  # palm-frame z of the opposed thumb tip's inner surface (-0.033) + 8 mm margin
     max_squeeze_half_width = 0.065
     rim_finger_offset = -0.007  # palm origin to fingers' inner face, minus a 1 cm gap to the rim
     rim_palm_height = 0.15  # fingertips ~1.5 cm above the table
@@ -107,27 +114,43 @@ class GraspLiftExpert(ScriptedExpert):
     def grasp_frame(self, env: GraspLiftEnv) -> tuple[np.ndarray, np.ndarray, bool]:
         """Palm rotation and position at the grasp, and whether it is a rim grasp."""
         centre = env.object_centre()
-        points = env.point_cloud()
+        origin, rotation = env.object_pose()
+        hull = env.geometry.hull_vertices @ rotation.T + origin  # exact extents, unlike 100 points
         radial = centre[:2] / np.linalg.norm(centre[:2])
-        _, rotation = env.object_pose()
         # squeeze across a footprint principal axis (box faces), whichever is closest to radial
         axes = [
             rotation[:2, :2] @ a[:2] for a in (env.geometry.model.minor_axis, env.geometry.model.major_axis)
         ]
         candidates = [a / np.linalg.norm(a) for a in axes] + [-a / np.linalg.norm(a) for a in axes]
         forward = np.array([*max(candidates, key=lambda a: float(a @ radial)), 0.0])
-        along = (points - centre) @ forward
-        half_width = float(np.ptp(along)) / 2
-        rim = half_width > self.max_squeeze_half_width
+        along = (hull - centre) @ forward
+        rim = float(np.ptp(along)) / 2 > self.max_squeeze_half_width
         if rim:
             position = np.array([centre[0], centre[1], self.rim_palm_height]) + forward * (
                 float(along.max()) + self.rim_finger_offset
             )
         else:
-            height = max(float(points[:, 2].max()) + self.clearance, self.min_palm_height)
-            axis_offset = self.thumb_offset + half_width  # object axis in front of the thumb
-            position = np.array([centre[0], centre[1], height]) - forward * axis_offset
+            height = max(float(hull[:, 2].max()) + self.clearance, self.min_palm_height)
+            # the thumb's inner surface just behind the object's near side
+            position = np.array([centre[0], centre[1], height]) + forward * (
+                float(along.min()) - self.thumb_offset
+            )
         return palm_down_rotation(forward), position, rim
+
+    lift_check_segment = 3  # after the first 3 cm of lift
+    max_attempts = 3
+
+    def reset(self, env: GraspLiftEnv) -> None:
+        super().reset(env)
+        self.attempts = 1
+
+    def replan_needed(self, env: GraspLiftEnv, finished: int) -> bool:
+        """Retry the grasp (from above, at the object's new pose) when the lift check shows a miss."""
+        if finished != self.lift_check_segment or self.attempts >= self.max_attempts:
+            return False
+        missed = env.object_centre()[2] - env.initial_centre_z < 0.01
+        self.attempts += missed
+        return bool(missed)
 
     def lift_target(self, env: GraspLiftEnv) -> np.ndarray:
         """Palm position that brings the object, where it sits in the hand now, to the goal."""

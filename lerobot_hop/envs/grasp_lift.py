@@ -107,7 +107,7 @@ class GraspLiftEnv(HopTaskEnv):
         ]
         direction = rng.normal(size=3)
         self.disturbance_direction = direction / np.linalg.norm(direction)
-        self._initial_centre_z: float | None = None
+        self.initial_centre_z: float | None = None
 
     def object_centre(self) -> np.ndarray:
         rotation = self.data.xmat[self.object_body].reshape(3, 3)
@@ -133,11 +133,11 @@ class GraspLiftEnv(HopTaskEnv):
 
     def _grasp_terms(self, centre: np.ndarray) -> dict[str, float]:
         """Shared by the object tasks: fingertip approach and lift progress."""
-        if self._initial_centre_z is None:  # first evaluation after the object settled
-            self._initial_centre_z = float(centre[2])
+        if self.initial_centre_z is None:  # first evaluation after the object settled
+            self.initial_centre_z = float(centre[2])
         cfg = self.config
         tip_distance = float(np.linalg.norm(self.fingertip_positions() - centre, axis=1).mean())
-        lift = float(centre[2] - self._initial_centre_z)
+        lift = float(centre[2] - self.initial_centre_z)
         return {
             "tip_distance": tip_distance,
             "lift": lift,
