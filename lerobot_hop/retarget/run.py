@@ -171,7 +171,7 @@ def episodes(
 
 
 def run(config: RetargetJobConfig) -> int:
-    from lerobot_hop.datasets.export import push_dataset, write_dataset
+    from lerobot_hop.datasets.export import ATTEMPTS_FILE, PROVENANCE_FILE, push_dataset, write_dataset
 
     start = time.perf_counter()
     out = Path(config.output_dir)
@@ -193,7 +193,7 @@ def run(config: RetargetJobConfig) -> int:
         f"Retargeted by lerobot-hop (HOP, CoRL 2024) from {config.clips.source} hand-object clips onto an "
         f"xArm7 + Allegro hand in MuJoCo: {config.attempts} attempts per clip, kept when every keypoint "
         f"stays within {config.retarget.prune.max_error * 100:.0f} cm and the robot never touches the "
-        f"table or floor. Provenance per episode: {'meta/hop_provenance.parquet'}."
+        f"table or floor. Provenance per episode: {PROVENANCE_FILE}; every attempt: {ATTEMPTS_FILE}."
     )
     try:
         write_dataset(
