@@ -36,8 +36,8 @@ from lerobot_hop.robot import (
 
 OBS_TYPES = ("pointcloud", "pointcloud_pixels")
 RENDER_CAMERA = "task_view"  # oblique view from the robot's front right; sees over the cabinet
-RENDER_CAMERA_POS = np.array([1.3, -0.8, 0.8])
-RENDER_CAMERA_TARGET = np.array([0.6, 0.0, 0.1])
+RENDER_CAMERA_POS = np.array([1.55, -1.0, 1.0])
+RENDER_CAMERA_TARGET = np.array([0.5, -0.05, 0.2])
 DEPTH_RANGE = (0.3, 2.5)  # metres mapped onto the uint8 depth image
 
 
