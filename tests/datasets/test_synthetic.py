@@ -70,9 +70,11 @@ def test_bone_lengths_constant_within_noise(clean_clips, noisy_clips):
     assert min(spans) > 0.5 and max(spans) < 1.0  # 20 human bones: ~0.7 m for a mean hand
 
 
-def test_no_keypoint_below_the_table(clean_clips, noisy_clips):
+def test_nothing_below_the_table(clean_clips, noisy_clips):
     for clip in clean_clips + noisy_clips:
         assert clip.keypoints[..., 2].min() >= clip.table.height
+    for clip in clean_clips:  # the true object rests on the table or is carried above it
+        assert clip.object_points_world()[..., 2].min() >= clip.table.height - 1e-9
 
 
 def test_objects_start_and_end_within_reach_on_the_table(clean_clips):
