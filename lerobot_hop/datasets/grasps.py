@@ -196,8 +196,10 @@ def plan_grasp(
         approach = down
         if kind == "precision":
             pre = np.concatenate([_finger_posture(0.45, 0.3, 0.2), _thumb(1.0, 0.9, 0.0, 0.1, 0.1)])
-            tucked = 4 if obj.height < 0.05 else 8  # low objects: only index and thumb reach down
-            pre[tucked:16] = _finger_posture(0.8, 1.0, 0.7)[tucked:16]  # ring and little (and middle)
+            low = obj.height < 0.05  # low objects: only index and thumb reach down, the rest fold away
+            tucked = 4 if low else 8
+            fold = _finger_posture(1.4, 1.6, 1.0) if low else _finger_posture(0.8, 1.0, 0.7)
+            pre[tucked:16] = fold[tucked:16]  # ring and little (and middle)
             closed = np.concatenate([_finger_posture(1.3, 1.1, 0.7), _thumb(1.0, 0.9, 0.8, 0.8, 0.6)])
             closed[tucked:16] = pre[tucked:16]
             pre[18] = thumb_roll_towards(pre, shape, local_keypoints(shape, pre)[8])
@@ -215,7 +217,7 @@ def plan_grasp(
             axis = axis_angle(UP, rng.uniform(-0.7, 0.7)) @ np.cross(UP, radial)
             rot = _align(np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, -1.0]), axis, down)
             anchor = np.array([0.07 * s, 0.0, kp[8, 2]])
-        rot = axis_angle(rot[:, 1], rng.uniform(0.0, 0.4)) @ rot
+        rot = axis_angle(axis, rng.uniform(0.0, 0.4)) @ rot  # tilt about the pinch line: it stays level
         depth = min(0.025, 0.45 * obj.height) if kind == "precision" else 0.5 * obj.height
         target = np.array([center[0], center[1], max(top - depth, table_height + TABLE_CLEARANCE)])
     elif kind == "lateral":
