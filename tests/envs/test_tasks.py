@@ -159,6 +159,9 @@ def test_contact_physics_is_stable_during_a_grasp(make_env):
         on_table = (contacts.geom1 == table) | (contacts.geom2 == table)
         assert np.all(contacts.dist[on_table] > -0.01)
     assert env.object_centre()[2] > 0.2  # it was lifted
+    # MuJoCo flags divergence (bad accelerations) and contact-buffer overflow as warnings
+    for warning in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_CONTACTFULL):
+        assert env.data.warning[warning].number == 0
 
 
 @requires_gl
