@@ -3,5 +3,5 @@
 Modules: `base` (shared stepping, observations, rendering), `grasp_lift`, `lift_throw`,
 `open_cabinet` (scene + task per file), `objects` (YCB bodies), `ik` and `experts` (privileged
 scripted demos), `record` (demos -> LeRobotDataset), `configs` (LeRobot/gym registration; imported
-by `lerobot_hop` itself, so this package must stay cheap to import: no MuJoCo here).
+by `lerobot_hop` itself, so neither it nor this file imports the env modules).
 """

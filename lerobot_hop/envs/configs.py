@@ -3,7 +3,7 @@
 Importing this module (which `import lerobot_hop` does) registers both, so
 `lerobot-eval --env.type=hop_grasp_lift --policy.path=...` finds the env without a `gym_*`
 package: the gym id `gym_<type>/<task>` that LeRobot derives is registered here, pointing at the
-env classes by string so that this import does not load MuJoCo.
+env classes by string so that this import does not build any scene.
 """
 
 from __future__ import annotations
