@@ -193,3 +193,44 @@ def test_lerobot_eval_runs_the_checkpoint_closed_loop(trained_checkpoint, tmp_pa
     assert result.returncode == 0, result.stderr[-5000:]
     overall = json.loads((tmp_path / "eval_info.json").read_text())["overall"]
     assert overall["n_episodes"] == 1 and math.isfinite(overall["avg_sum_reward"])
+
+
+def test_joint_limit_scaling_survives_finetuning_with_other_stats(tiny_dataset_root, tmp_path):
+    from lerobot.processor import PolicyProcessorPipeline
+    from lerobot.processor.converters import batch_to_transition, transition_to_batch
+
+    from lerobot_hop.robot import joint_limits
+
+    config = HOPConfig(device="cpu", normalize_by="joint_limits")
+    dataset = windowed(tiny_dataset_root, config)
+    policy = make_policy(config, ds_meta=dataset.meta)
+    preprocessor, postprocessor = make_pre_post_processors(config, dataset_stats=dataset.meta.stats)
+    raw = collate(dataset, [0, 17, 50])
+    limits = torch.as_tensor(joint_limits(), dtype=torch.float32)
+    mid, half = limits.mean(dim=1), (limits[:, 1] - limits[:, 0]) / 2
+    expected_state = (raw["observation.state"] - mid) / half
+
+    batch = preprocessor(raw)
+    torch.testing.assert_close(batch["observation.state"], expected_state)
+    torch.testing.assert_close(postprocessor(batch["action"][:, -1]), raw["action"][:, -1])
+
+    # What lerobot-train --policy.path does on a task dataset: override the normaliser's stats.
+    preprocessor.save_pretrained(tmp_path)
+    other_stats = {
+        key: {name: torch.as_tensor(value) * 3 + 1 for name, value in stats.items()}
+        for key, stats in dataset.meta.stats.items()
+    }
+    reloaded = PolicyProcessorPipeline.from_pretrained(
+        tmp_path,
+        config_filename="policy_preprocessor.json",
+        overrides={
+            "normalizer_processor": {
+                "stats": other_stats,
+                "features": {**policy.config.input_features, **policy.config.output_features},
+                "norm_map": policy.config.normalization_mapping,
+            }
+        },
+        to_transition=batch_to_transition,
+        to_output=transition_to_batch,
+    )
+    torch.testing.assert_close(reloaded(raw)["observation.state"], expected_state)

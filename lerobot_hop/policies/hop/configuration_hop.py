@@ -24,8 +24,10 @@ class HOPConfig(PreTrainedConfig):
     # Context length in control steps; the transformer sees 2 tokens per step.
     n_obs_steps: int = 16
 
-    # State and action to [-1, 1] from dataset min/max; the point cloud stays raw xyz (metres), so
-    # only these keys are normalised (see processor_hop).
+    # State and action are scaled to [-1, 1] by "dataset" min/max (LeRobot MIN_MAX, rebuilt from the
+    # task dataset when finetuning) or by the robot's "joint_limits" (HOP's choice: the same scaling
+    # for pretraining and every task). The point cloud stays raw xyz (metres); see processor_hop.
+    normalize_by: str = "dataset"
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {
             "STATE": NormalizationMode.MIN_MAX,
@@ -63,6 +65,15 @@ class HOPConfig(PreTrainedConfig):
             raise ValueError(f"dim_model ({self.dim_model}) must be divisible by n_heads ({self.n_heads}).")
         if self.n_obs_steps < 1:
             raise ValueError(f"n_obs_steps must be >= 1, got {self.n_obs_steps}.")
+        if self.normalize_by not in ("dataset", "joint_limits"):
+            raise ValueError(f"normalize_by must be 'dataset' or 'joint_limits', got {self.normalize_by!r}.")
+        if self.normalize_by == "joint_limits":
+            # The joint-limit step scales state and action; LeRobot's normaliser must leave them alone.
+            self.normalization_mapping = {
+                **self.normalization_mapping,
+                "STATE": NormalizationMode.IDENTITY,
+                "ACTION": NormalizationMode.IDENTITY,
+            }
 
     @property
     def object_feature_key(self) -> str:
