@@ -73,14 +73,14 @@ def test_cabinet_point_cloud_is_the_handle(make_env):
     np.testing.assert_allclose(env.point_cloud()[:, 0], obs["pointcloud"][:, 0] - 0.3, atol=1e-4)
 
 
-@pytest.mark.parametrize("policy", ["hold", "random"])
+@pytest.mark.parametrize("policy", ["zero", "hold", "random"])
 def test_trivial_policies_do_not_succeed(env_type, policy, make_env):
     env = make_env(env_type)
     env.reset(seed=1)
     env.action_space.seed(1)
     hold = env.joint_positions().astype(np.float32)
     for _ in range(80):
-        action = hold if policy == "hold" else env.action_space.sample()
+        action = {"zero": np.zeros_like(hold), "hold": hold}.get(policy, env.action_space.sample())
         _, reward, terminated, _, info = env.step(action)
         assert np.isfinite(reward)
         assert not info["is_success"] and not terminated
