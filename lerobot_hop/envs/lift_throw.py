@@ -32,6 +32,38 @@ class LiftThrowConfig(GraspLiftConfig):
     bucket_bonus: float = 5.0
 
 
+def add_bucket(spec: mujoco.MjSpec, cfg: LiftThrowConfig) -> None:
+    """Scene: a static open bucket (a floor disc and a ring of wall staves) on the table."""
+    centre = [*(TABLE_CENTER[:2] + np.asarray(cfg.bucket_offset)), 0.0]
+    bucket = spec.worldbody.add_body(name="bucket", pos=centre)
+    style = {
+        "contype": WORLD_CONTYPE,
+        "conaffinity": WORLD_CONAFFINITY,
+        "rgba": [0.2, 0.45, 0.7, 1],
+        "condim": 3,
+    }
+    outer = cfg.bucket_radius + cfg.wall_thickness
+    bucket.add_geom(
+        name="bucket_bottom",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[outer, cfg.wall_thickness / 2, 0],
+        pos=[0, 0, cfg.wall_thickness / 2],
+        **style,
+    )
+    # the wall: staves tangent to the circle, wide enough to close the gaps between them
+    half_width = (cfg.bucket_radius + cfg.wall_thickness) * np.tan(np.pi / BUCKET_STAVES) + 0.002
+    for i in range(BUCKET_STAVES):
+        angle = 2 * np.pi * i / BUCKET_STAVES
+        radius = cfg.bucket_radius + cfg.wall_thickness / 2
+        bucket.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[cfg.wall_thickness / 2, half_width, cfg.bucket_height / 2],
+            pos=[radius * np.cos(angle), radius * np.sin(angle), cfg.bucket_height / 2],
+            quat=[np.cos(angle / 2), 0, 0, np.sin(angle / 2)],
+            **style,
+        )
+
+
 class LiftThrowEnv(GraspLiftEnv):
     """xArm7 + Allegro: lift a YCB object and throw it into a bucket."""
 
@@ -46,35 +78,7 @@ class LiftThrowEnv(GraspLiftEnv):
 
     def _build_scene(self, spec: mujoco.MjSpec, variant: str) -> None:
         super()._build_scene(spec, variant)
-        cfg = self.config
-        centre = [*(TABLE_CENTER[:2] + np.asarray(cfg.bucket_offset)), 0.0]
-        bucket = spec.worldbody.add_body(name="bucket", pos=centre)
-        style = {
-            "contype": WORLD_CONTYPE,
-            "conaffinity": WORLD_CONAFFINITY,
-            "rgba": [0.2, 0.45, 0.7, 1],
-            "condim": 3,
-        }
-        outer = cfg.bucket_radius + cfg.wall_thickness
-        bucket.add_geom(
-            name="bucket_bottom",
-            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            size=[outer, cfg.wall_thickness / 2, 0],
-            pos=[0, 0, cfg.wall_thickness / 2],
-            **style,
-        )
-        # the wall: staves tangent to the circle, wide enough to close the gaps between them
-        half_width = (cfg.bucket_radius + cfg.wall_thickness) * np.tan(np.pi / BUCKET_STAVES) + 0.002
-        for i in range(BUCKET_STAVES):
-            angle = 2 * np.pi * i / BUCKET_STAVES
-            radius = cfg.bucket_radius + cfg.wall_thickness / 2
-            bucket.add_geom(
-                type=mujoco.mjtGeom.mjGEOM_BOX,
-                size=[cfg.wall_thickness / 2, half_width, cfg.bucket_height / 2],
-                pos=[radius * np.cos(angle), radius * np.sin(angle), cfg.bucket_height / 2],
-                quat=[np.cos(angle / 2), 0, 0, np.sin(angle / 2)],
-                **style,
-            )
+        add_bucket(spec, self.config)
 
     def _initialize_episode(self, rng: np.random.Generator) -> None:
         super()._initialize_episode(rng)
