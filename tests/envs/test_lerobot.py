@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from env_helpers import requires_gl
 from lerobot.configs import FeatureType, NormalizationMode, PolicyFeature
 from lerobot.envs.factory import make_env, make_env_config
 from lerobot.envs.utils import env_to_policy_features, preprocess_observation
@@ -114,6 +115,7 @@ def eval_runs(tiny_policy, tmp_path_factory) -> dict[str, tuple[subprocess.Compl
     return results
 
 
+@requires_gl  # lerobot-eval always renders eval videos
 @pytest.mark.parametrize("env_type", ENV_TYPES)
 def test_lerobot_eval_runs_end_to_end(env_type, eval_runs):
     run, out = eval_runs[env_type]

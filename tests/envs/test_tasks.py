@@ -144,9 +144,10 @@ def test_disturbance_pushes_only_a_held_object(make_env):
     assert held_steps > 20
 
 
-def test_contact_physics_is_stable_during_a_grasp(make_env):
+@pytest.mark.parametrize("name", ["036_wood_block", "024_bowl"])  # the heaviest; the rim grasp near the table
+def test_contact_physics_is_stable_during_a_grasp(make_env, name):
     """No NaNs, no object sinking into the table, no deep hand-table penetration."""
-    env = make_env("hop_grasp_lift", objects=("036_wood_block",))
+    env = make_env("hop_grasp_lift", objects=(name,))
     expert = GraspLiftExpert()
     env.reset(seed=0)
     expert.reset(env)
