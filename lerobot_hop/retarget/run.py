@@ -18,6 +18,7 @@ import json
 import shutil
 import sys
 import time
+from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -32,6 +33,7 @@ from lerobot_hop.retarget.clips import ClipsConfig, clip_refs
 from lerobot_hop.retarget.results import Chunk, ChunkResult, load_result, write_atomic
 from lerobot_hop.retarget.summary import summarize, write_report
 
+SETUP_FIELDS = ("table_x", "table_y", "table_yaw", "placement_x", "placement_y", "placement_yaw")
 tqdm.monitor_interval = 0  # no monitor thread: worker processes are forked (see backends.run_local)
 EXIT_OK, EXIT_NOTHING, EXIT_PARTIAL, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -138,17 +140,16 @@ def episodes(
     """Kept attempts as export Episodes, in (clip, attempt) order; collects their tracking errors."""
     from lerobot_hop.datasets.export import Episode
 
-    per_clip: dict[int, int] = {}
+    cap = config.max_episodes_per_clip
+    per_clip: Counter[int] = Counter()
     for chunk in chunks:
         if chunk.clip_index in failed:
             continue
         result = load_result(results_dir / chunk.name)
         for attempt, a in result.kept:
-            if config.max_episodes_per_clip is not None and per_clip.get(chunk.clip_index, 0) >= (
-                config.max_episodes_per_clip
-            ):
+            if cap is not None and per_clip[chunk.clip_index] >= cap:
                 break
-            per_clip[chunk.clip_index] = per_clip.get(chunk.clip_index, 0) + 1
+            per_clip[chunk.clip_index] += 1
             errors.append(a.errors)
             m, source = a.metrics, result.source
             yield Episode(
@@ -164,8 +165,7 @@ def episodes(
                     "attempt_seed": m["seed"],
                     "max_tracking_error_m": m["max_error"],
                     "mean_tracking_error_m": m["mean_error"],
-                    **{k: m[k] for k in ("table_x", "table_y", "table_yaw", "placement_x", "placement_y")},
-                    "placement_yaw": m["placement_yaw"],
+                    **{k: m[k] for k in SETUP_FIELDS},
                 },
             )
 

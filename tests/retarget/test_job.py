@@ -245,3 +245,12 @@ def test_push_to_hub_goes_to_hf_endpoint_as_private(reference):
     assert path == "/api/repos/create"
     assert body["name"] == "hop_test" and body["organization"] == "someone"
     assert body["type"] == "dataset" and body["visibility"] == "private"
+
+
+def test_episodes_per_clip_can_be_capped(tmp_path):
+    motion_clip(robot_motion(30)).save(tmp_path / "clips/a.npz")
+    clips = ClipsConfig(source="clips", path=str(tmp_path / "clips"))
+    assert run(job(tmp_path / "out", clips=clips, attempts=2, max_episodes_per_clip=1)) == EXIT_OK
+    summary = json.loads((tmp_path / "out/summary.json").read_text())
+    assert summary["kept"] == 2 and summary["episodes"] == 1
+    assert load_provenance(tmp_path / "out/dataset")["attempt"].tolist() == [0]
