@@ -21,7 +21,7 @@ from lerobot_hop.envs.lift_throw import LiftThrowEnv
 from lerobot_hop.envs.open_cabinet import OpenCabinetEnv
 from lerobot_hop.robot import home_qpos
 
-# Hand postures (16 joints: ff, mf, rf, th x 4). The thumb is opposed under the palm throughout.
+# Hand postures (16 joints: ff, mf, rf, th x 4). Grasp postures oppose the thumb under the palm.
 HAND_OPEN = np.array([0.0, 0.3, 0.2, 0.2] * 3 + [1.396, 0.9, 0.3, 0.3])
 HAND_GRASP = np.array([0.0, 1.6, 1.0, 0.8] * 3 + [1.396, 0.9, 0.9, 1.0])
 # Fingers straight down, thumb swung aside: the rim grasp's and the drawer hook's approach posture.
@@ -156,15 +156,22 @@ class GraspLiftExpert(ScriptedExpert):
         """Palm position that brings the object, where it sits in the hand now, to the goal."""
         return env.goal - (env.object_centre() - env.palm_position())
 
-    def plan(self, env: GraspLiftEnv) -> tuple[np.ndarray, list[Segment]]:
+    def grasp_segments(self, env: GraspLiftEnv) -> tuple[np.ndarray, list[Segment], np.ndarray, np.ndarray]:
+        """Palm rotation, the approach-close-raise segments, and the open and closed hand postures."""
         rotation, grasp, rim = self.grasp_frame(env)
         open_hand, closed_hand = (HAND_RIM_OPEN, HAND_RIM_GRASP) if rim else (HAND_OPEN, HAND_GRASP)
-        above = grasp + np.array([0.0, 0.0, 0.12])
-        return rotation, [
-            Segment(above, open_hand, 30),
+        segments = [
+            Segment(grasp + np.array([0.0, 0.0, 0.12]), open_hand, 30),
             Segment(grasp, open_hand, 25),
             Segment(grasp, closed_hand, 25),
-            Segment(grasp + np.array([0.0, 0.0, 0.03]), closed_hand, 10),
+            Segment(grasp + np.array([0.0, 0.0, 0.03]), closed_hand, 10),  # ends the lift check
+        ]
+        return rotation, segments, open_hand, closed_hand
+
+    def plan(self, env: GraspLiftEnv) -> tuple[np.ndarray, list[Segment]]:
+        rotation, segments, _, closed_hand = self.grasp_segments(env)
+        return rotation, [
+            *segments,
             Segment(self.lift_target, closed_hand, 50),
             Segment(self.lift_target, closed_hand, 20),
         ]
@@ -176,27 +183,27 @@ class LiftThrowExpert(GraspLiftExpert):
     carry_height = 0.30  # object centre height while carrying
     release_lead = 0.10  # open the hand this far (m) before the palm is over the bucket
 
-    def over_bucket(self, env: LiftThrowEnv, lead: float) -> Callable[[HopTaskEnv], np.ndarray]:
+    def over_bucket(self, lead: float) -> Callable[[LiftThrowEnv], np.ndarray]:
+        """Palm target putting the object `lead` metres short of the point above the bucket."""
+
         def target(env: LiftThrowEnv) -> np.ndarray:
             in_hand = env.object_centre() - env.palm_position()
             aim = env.bucket_centre + np.array([0.0, 0.0, self.carry_height])
-            start = env.object_centre()
-            direction = (aim - start) * np.array([1.0, 1.0, 0.0])
+            direction = (aim - env.object_centre()) * np.array([1.0, 1.0, 0.0])
             direction /= max(np.linalg.norm(direction), 1e-6)
             return aim - in_hand - lead * direction
 
         return target
 
     def plan(self, env: LiftThrowEnv) -> tuple[np.ndarray, list[Segment]]:
-        rotation, segments = super().plan(env)
-        closed_hand = segments[2].hand
-        open_hand = segments[0].hand
+        rotation, segments, open_hand, closed_hand = self.grasp_segments(env)
         return rotation, [
-            *segments[:4],
+            *segments,
             Segment(self.carry_target, closed_hand, 30),
-            Segment(self.over_bucket(env, self.release_lead), closed_hand, 25),
-            Segment(self.over_bucket(env, -0.05), open_hand, 8),
-            Segment(self.over_bucket(env, -0.05), open_hand, 30),
+            Segment(self.over_bucket(self.release_lead), closed_hand, 25),
+            # keep moving toward (and 5 cm past) the bucket centre while the hand opens
+            Segment(self.over_bucket(-0.05), open_hand, 8),
+            Segment(self.over_bucket(-0.05), open_hand, 30),
         ]
 
     def carry_target(self, env: LiftThrowEnv) -> np.ndarray:
