@@ -118,12 +118,9 @@ class HopTaskEnv(gym.Env, abc.ABC):
 
     # --- model management ---------------------------------------------------------------------
 
-    def _scene_config(self) -> SceneConfig:
-        return SceneConfig()
-
     def _activate(self, variant: str) -> None:
         if variant not in self._compiled:
-            spec = scene_spec(self._scene_config())
+            spec = scene_spec(SceneConfig())
             # Elliptic friction cones with a high impratio stop held objects creeping out of the
             # torque-limited Allegro grasp (pyramidal cones let them slip slowly).
             spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
@@ -171,7 +168,6 @@ class HopTaskEnv(gym.Env, abc.ABC):
         mujoco.mj_forward(self.model, self.data)
         mujoco.mj_step(self.model, self.data, self.config.settle_steps)
         self.data.time = 0.0
-        self.elapsed_steps = 0
         self.success_streak = 0
         self.succeeded = False
         result = self._evaluate()
@@ -184,7 +180,6 @@ class HopTaskEnv(gym.Env, abc.ABC):
         self.data.ctrl[self._act_idx] = action
         self._before_physics()
         mujoco.mj_step(self.model, self.data, self._substeps)
-        self.elapsed_steps += 1
         result = self._evaluate()
         self.success_streak = self.success_streak + 1 if result.success_now else 0
         self.succeeded = self.success_streak >= self.config.success_hold_steps
