@@ -4,7 +4,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from motion import motion_clip, robot_motion
+from retarget_motion import motion_clip, robot_motion
 
 from lerobot_hop.retarget.attempt import ClipRetargeter, PruneConfig, RetargetConfig, prepare_clip
 from lerobot_hop.retarget.mapping import HandMapping, MappingConfig

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
-from motion import motion_clip, robot_motion
+from retarget_motion import motion_clip, robot_motion
 
 from lerobot_hop.datasets.export import ATTEMPTS_FILE, load_provenance
 from lerobot_hop.features import ACTION, POINTCLOUD, STATE
