@@ -34,9 +34,8 @@ class RetargetConfig:
     """Everything that decides an attempt's outcome (the job adds clips, workers and output).
 
     time_scale: slow-motion factor. The clip is resampled at 20·s frames per second of its own
-    time and replayed at 20 Hz. The Allegro servos top out near 0.7 rad/s (0.7 N m against 1 N m s
-    of joint damping) while human fingers close and open at 2-3 rad/s, so at s = 1 most grasps
-    and releases fall behind by more than 3 cm; s = 2 keeps them trackable.
+    time and replayed at 20 Hz. At s = 1 (real time) the hand servos (torque-limited to ~4.7 rad/s)
+    keep up with human grasps; s = 2 helps a robot model with slower fingers or very fast clips.
     table_clearance: in frames where a target is below the clip's table top + this, all the
     frame's targets are raised together until none is (a rigid lift keeps the hand's shape;
     clamping single keypoints distorts it into unreachable poses). Human fingertip keypoints sit
@@ -50,7 +49,7 @@ class RetargetConfig:
     randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
     prune: PruneConfig = field(default_factory=PruneConfig)
     num_points: int = NUM_POINTS
-    time_scale: float = 2.0
+    time_scale: float = 1.0
     table_clearance: float = 0.02
 
 

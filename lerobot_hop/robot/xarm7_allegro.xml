@@ -10,7 +10,8 @@
     arm joint1..joint7, index ffj0..3, middle mfj0..3, ring rfj0..3, thumb thj0..3.
     arm  kp 1500/1500/1000/1000/1000/800/800, kv = kp/10, torque limits 50/50/30/30/30/20/20 N m,
          armature 0.1 kg m^2 (reflected drive inertia; without it the torque-limited servos chatter)
-    hand kp 10, joint damping 1 (+ 0.05 N m s kv), torque limit 0.7 N m, armature 1e-3 kg m^2
+    hand kp 10, joint damping 0.1 (+ 0.05 N m s kv), torque limit 0.7 N m, armature 1e-3 kg m^2:
+         torque-limited joint speed ~4.7 rad/s (damping 1 capped it at 0.7 rad/s, slower than a human)
   All robot bodies carry gravcomp="1": the xArm and Allegro controllers compensate gravity, so the
   servos only track targets.
 
@@ -46,7 +47,7 @@
         </default>
       </default>
       <default class="hand">
-        <joint axis="0 1 0" damping="1" armature="0.001"/>
+        <joint axis="0 1 0" damping="0.1" armature="0.001"/>
         <geom density="1300" rgba="0.2 0.2 0.2 1"/>
         <position kp="10" kv="0.05" forcerange="-0.7 0.7"/>
         <default class="tip">
