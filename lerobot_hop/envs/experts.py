@@ -201,8 +201,9 @@ class LiftThrowExpert(GraspLiftExpert):
             *segments,
             Segment(self.carry_target, closed_hand, 30),
             Segment(self.over_bucket(self.release_lead), closed_hand, 25),
-            # keep moving toward (and 5 cm past) the bucket centre while the hand opens
-            Segment(self.over_bucket(-0.05), open_hand, 8),
+            # keep moving toward (and 5 cm past) the bucket centre while the hand opens over 1 s:
+            # opening faster flicks the object past the bucket
+            Segment(self.over_bucket(-0.05), open_hand, 20),
             Segment(self.over_bucket(-0.05), open_hand, 30),
         ]
 
