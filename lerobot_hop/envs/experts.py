@@ -182,6 +182,7 @@ class LiftThrowExpert(GraspLiftExpert):
 
     carry_height = 0.30  # object centre height while carrying
     release_lead = 0.10  # open the hand this far (m) before the palm is over the bucket
+    retreat_height = 0.15  # raise the open hand this far after the release
 
     def over_bucket(self, lead: float) -> Callable[[LiftThrowEnv], np.ndarray]:
         """Palm target putting the object `lead` metres short of the point above the bucket."""
@@ -204,8 +205,12 @@ class LiftThrowExpert(GraspLiftExpert):
             # keep moving toward (and 5 cm past) the bucket centre while the hand opens over 1 s:
             # opening faster flicks the object past the bucket
             Segment(self.over_bucket(-0.05), open_hand, 20),
-            Segment(self.over_bucket(-0.05), open_hand, 30),
+            # then lift the open hand clear, so an object that landed against the fingers rests
+            Segment(self.retreat_target, open_hand, 30),
         ]
+
+    def retreat_target(self, env: LiftThrowEnv) -> np.ndarray:
+        return env.palm_position() + np.array([0.0, 0.0, self.retreat_height])
 
     def carry_target(self, env: LiftThrowEnv) -> np.ndarray:
         """Straight up from where the object was grasped, to carry height."""

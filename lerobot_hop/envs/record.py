@@ -9,10 +9,11 @@ successful demos with the pretraining dataset's features (`lerobot_hop.features.
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 from tqdm import tqdm
 
 from lerobot_hop.envs.configs import EPISODE_LENGTH, GYM_TASKS, gym_id
@@ -42,20 +43,25 @@ class Episode:
     frames: list[dict]
     success: bool
     variant: str
+    images: list[np.ndarray] = field(default_factory=list)
 
 
 def make_task_env(env_type: str, episode_length: int = EPISODE_LENGTH, **kwargs) -> gym.Env:
     return gym.make(gym_id(env_type), max_episode_steps=episode_length, **kwargs)
 
 
-def run_expert_episode(env: gym.Env, expert: ScriptedExpert, seed: int) -> Episode:
-    """One episode of the expert; frames pair each observation with the action taken from it."""
+def run_expert_episode(env: gym.Env, expert: ScriptedExpert, seed: int, render: bool = False) -> Episode:
+    """One episode of the expert; frames pair each observation with the action taken from it.
+
+    With `render`, `images` holds the RGB view before every step and after the last one."""
     obs, info = env.reset(seed=seed)
     task = env.unwrapped
     expert.reset(task)
-    frames = []
+    frames, images = [], []
     terminated = truncated = False
     while not (terminated or truncated):
+        if render:
+            images.append(env.render())
         action = expert.act(task)
         frames.append(
             {
@@ -67,7 +73,9 @@ def run_expert_episode(env: gym.Env, expert: ScriptedExpert, seed: int) -> Episo
             }
         )
         obs, _, terminated, truncated, info = env.step(action)
-    return Episode(frames, bool(info["is_success"]), task.variant)
+    if render:
+        images.append(env.render())
+    return Episode(frames, bool(info["is_success"]), task.variant, images)
 
 
 def record_demos(

@@ -174,3 +174,20 @@ def test_render_and_depth_pixels(make_env):
     assert depth.std() > 5  # table, bucket and robot at different depths
     frame = env.render()
     assert frame.shape == (256, 256, 3) and frame.dtype == np.uint8 and frame.std() > 10
+
+
+@requires_gl
+def test_render_command_writes_a_video_and_contact_sheet(tmp_path):
+    import av
+    from PIL import Image
+
+    from lerobot_hop.envs.render import main
+
+    main(["--env-type", "hop_open_cabinet", "--frames", "3", "--out", str(tmp_path)])
+    with av.open(str(tmp_path / "hop_open_cabinet.mp4")) as video:
+        frames = [frame.to_ndarray(format="rgb24") for frame in video.decode(video=0)]
+    assert len(frames) > 20 and frames[0].shape == (256, 256, 3)
+    # the drawer comes out: the rollout's last view differs from its first
+    assert np.abs(frames[-1].astype(int) - frames[0].astype(int)).mean() > 2
+    sheet = np.asarray(Image.open(tmp_path / "tasks.png"))
+    assert sheet.shape[1] > 3 * 100 and sheet.std() > 10
