@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Create .venv with a Python >= 3.12 (PATH first, then pyenv) and install the project into it.
 # Idempotent: reinstalls only when pyproject.toml is newer than the last install.
+# `bootstrap.sh --which-python` prints the interpreter it would use and exits.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV=.venv
@@ -27,13 +28,20 @@ find_python() {
   return 1
 }
 
+no_python() {
+  echo "error: lerobot-hop needs Python >= 3.12 (LeRobot 0.6 requires it), and none was found" >&2
+  echo "       on PATH (python3.12, python3.13, python3.14, python3) or through pyenv. Install one," >&2
+  echo "       e.g. 'pyenv install 3.12' or your distribution's python3.12 package, then rerun." >&2
+  exit 1
+}
+
+if [ "${1:-}" = "--which-python" ]; then
+  find_python || no_python
+  exit 0
+fi
+
 if [ ! -x "$VENV/bin/python" ]; then
-  if ! PY=$(find_python); then
-    echo "error: lerobot-hop needs Python >= 3.12 (LeRobot 0.6 requires it), and none was found" >&2
-    echo "       on PATH (python3.13, python3.12, python3) or through pyenv. Install one, e.g." >&2
-    echo "       'pyenv install 3.12' or your distribution's python3.12 package, then rerun." >&2
-    exit 1
-  fi
+  PY=$(find_python) || no_python
   echo ">> creating $VENV with $PY ($("$PY" --version))"
   "$PY" -m venv "$VENV"
 fi
