@@ -9,9 +9,10 @@ both travel with the dataset to the Hub.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,7 +31,7 @@ from lerobot_hop.features import (
 
 PROVENANCE_FILE = "meta/hop_provenance.parquet"
 ATTEMPTS_FILE = "meta/hop_attempts.parquet"
-CARD_TAGS = ["hop", "retargeting", "dexterous-manipulation", "xarm7", "allegro"]
+CARD_TAGS = ("hop", "retargeting", "dexterous-manipulation", "xarm7", "allegro")
 
 
 @dataclass
@@ -44,6 +45,21 @@ class Episode:
     provenance: dict
 
 
+@contextlib.contextmanager
+def staged_directory(root: Path) -> Iterator[Path]:
+    """A fresh directory beside `root` that replaces `root` in one rename when the block succeeds.
+
+    So `root` never holds a half-written dataset: an interrupted writer leaves the old one (or
+    none), and rerunning it starts clean.
+    """
+    staging = root.with_name(root.name + ".partial")
+    shutil.rmtree(staging, ignore_errors=True)
+    yield staging
+    if root.exists():
+        shutil.rmtree(root)
+    os.replace(staging, root)
+
+
 def write_dataset(
     episodes: Iterable[Episode],
     root: str | Path,
@@ -52,17 +68,23 @@ def write_dataset(
     description: str = "",
     license: str = "apache-2.0",
 ) -> Path:
-    """Write all episodes to a new dataset at `root` and return it.
-
-    The dataset is built beside `root` and renamed into place at the end, so `root` never holds a
-    half-written dataset: an interrupted export leaves the old one (or none) and can be rerun.
-    """
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-    from lerobot.datasets.utils import create_lerobot_dataset_card
-
+    """Write all episodes to a new dataset at `root` (atomically, see `staged_directory`)."""
     root = Path(root)
-    staging = root.with_name(root.name + ".partial")
-    shutil.rmtree(staging, ignore_errors=True)
+    with staged_directory(root) as staging:
+        _write_episodes(episodes, staging, repo_id, attempts, description, license)
+    return root
+
+
+def _write_episodes(
+    episodes: Iterable[Episode],
+    staging: Path,
+    repo_id: str,
+    attempts: pd.DataFrame | None,
+    description: str,
+    license: str,
+) -> None:
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
     dataset = None
     provenance = []
     for episode in episodes:
@@ -97,18 +119,23 @@ def write_dataset(
     pd.DataFrame(provenance).to_parquet(staging / PROVENANCE_FILE, index=False)
     if attempts is not None:
         attempts.to_parquet(staging / ATTEMPTS_FILE, index=False)
+    save_card(dataset, repo_id, description, license)
+
+
+def save_card(
+    dataset, repo_id: str, description: str, license: str = "apache-2.0", tags: tuple[str, ...] = CARD_TAGS
+) -> None:
+    """LeRobot's dataset card (README.md at the dataset root), tagged as HOP data."""
+    from lerobot.datasets.utils import create_lerobot_dataset_card
+
     card = create_lerobot_dataset_card(
-        tags=CARD_TAGS,
+        tags=list(tags),
         dataset_info=dataset.meta.info,
         license=license,
         repo_id=repo_id,
         dataset_description=description,
     )
-    card.save(staging / "README.md")
-    if root.exists():
-        shutil.rmtree(root)
-    os.replace(staging, root)
-    return root
+    card.save(Path(dataset.root) / "README.md")
 
 
 def load_provenance(root: str | Path) -> pd.DataFrame:
@@ -127,5 +154,9 @@ def push_dataset(
 
     dataset = LeRobotDataset(repo_id, root=root)
     dataset.push_to_hub(
-        tags=CARD_TAGS, license=license, private=private, push_videos=False, dataset_description=description
+        tags=list(CARD_TAGS),
+        license=license,
+        private=private,
+        push_videos=False,
+        dataset_description=description,
     )

@@ -2,8 +2,9 @@
 
     python -m lerobot_hop.envs.record --env-type hop_grasp_lift --num-demos 15 --root data/gl_demos
 
-Episodes are buffered and written only if the expert succeeded, so the dataset holds exactly N
-successful demos with the pretraining dataset's features (`lerobot_hop.features.dataset_features`).
+Episodes are written only if the expert succeeded, so the dataset holds exactly N successful demos
+with the pretraining dataset's features (`lerobot_hop.features.dataset_features`). It appears at
+`--root` only when complete; an interrupted run leaves nothing there and can simply be rerun.
 """
 
 from __future__ import annotations
@@ -14,8 +15,10 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+import pandas as pd
 from tqdm import tqdm
 
+from lerobot_hop.datasets.export import PROVENANCE_FILE, save_card, staged_directory
 from lerobot_hop.envs.configs import EPISODE_LENGTH, GYM_TASKS, gym_id
 from lerobot_hop.envs.experts import GraspLiftExpert, LiftThrowExpert, OpenCabinetExpert, ScriptedExpert
 from lerobot_hop.features import (
@@ -89,43 +92,77 @@ def record_demos(
     progress: bool = True,
     **env_kwargs,
 ):
-    """Write `num_demos` successful expert episodes; returns the finalized LeRobotDataset."""
+    """Write `num_demos` successful expert episodes; returns the finalized LeRobotDataset.
+
+    Attempt k runs from seed `seed + k`, so the same arguments give the same dataset. The dataset
+    is built beside `root` and renamed into place when complete (`staged_directory`), and
+    `meta/hop_provenance.parquet` records each episode's seed and object.
+    """
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+    root = Path(root)
+    if root.exists():
+        raise FileExistsError(f"{root} exists: remove it or choose another --root")
+    repo_id = repo_id or f"local/{env_type}_demos"
+    max_attempts = max_attempts or 3 * num_demos
     env = make_task_env(env_type, episode_length, **env_kwargs)
     expert = EXPERTS[env_type]()
-    dataset = LeRobotDataset.create(
-        repo_id=repo_id or f"local/{env_type}_demos",
-        fps=FPS,
-        features=dataset_features(),
-        root=root,
-        robot_type=ROBOT_TYPE,
-        use_videos=False,
-    )
-    max_attempts = max_attempts or 3 * num_demos
-    attempts = 0
-    with tqdm(total=num_demos, desc=f"{env_type} demos", disable=not progress) as bar:
-        while dataset.num_episodes < num_demos and attempts < max_attempts:
-            episode = run_expert_episode(env, expert, seed + attempts)
-            attempts += 1
-            if episode.success:
-                for frame in episode.frames:
-                    dataset.add_frame(frame)
-                dataset.save_episode()
-                bar.update(1)
-            bar.set_postfix(attempts=attempts, success_rate=f"{dataset.num_episodes / attempts:.0%}")
-    dataset.finalize()
-    env.close()
-    if dataset.num_episodes < num_demos:
-        raise RuntimeError(f"only {dataset.num_episodes}/{num_demos} successful demos in {attempts} attempts")
-    return dataset
+    provenance = []
+    with staged_directory(root) as staging:
+        dataset = LeRobotDataset.create(
+            repo_id=repo_id,
+            fps=FPS,
+            features=dataset_features(),
+            root=staging,
+            robot_type=ROBOT_TYPE,
+            use_videos=False,
+        )
+        attempts = 0
+        with tqdm(total=num_demos, desc=f"{env_type} demos", disable=not progress) as bar:
+            while dataset.num_episodes < num_demos and attempts < max_attempts:
+                episode = run_expert_episode(env, expert, seed + attempts)
+                if episode.success:
+                    for frame in episode.frames:
+                        dataset.add_frame(frame)
+                    dataset.save_episode()
+                    provenance.append(
+                        {
+                            "episode_index": len(provenance),
+                            "env_type": env_type,
+                            "seed": seed + attempts,
+                            "object": episode.variant,
+                            "attempt": attempts,
+                        }
+                    )
+                    bar.update(1)
+                attempts += 1
+                bar.set_postfix(attempts=attempts, success_rate=f"{dataset.num_episodes / attempts:.0%}")
+        dataset.finalize()
+        env.close()
+        if dataset.num_episodes < num_demos:
+            raise RuntimeError(
+                f"only {dataset.num_episodes}/{num_demos} successful demos in {attempts} attempts"
+            )
+        pd.DataFrame(provenance).to_parquet(staging / PROVENANCE_FILE, index=False)
+        save_card(
+            dataset,
+            repo_id,
+            f"{num_demos} successful scripted-expert demos of {env_type} (seeds from {seed}).",
+            tags=("hop", "scripted-demos", env_type, "xarm7", "allegro"),
+        )
+    return LeRobotDataset(repo_id, root=root)
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env-type", choices=sorted(GYM_TASKS), required=True)
     parser.add_argument("--num-demos", type=int, default=15)
-    parser.add_argument("--root", type=Path, required=True, help="dataset directory (must not exist)")
+    parser.add_argument(
+        "--root",
+        type=Path,
+        required=True,
+        help="dataset directory (must not exist; written only when complete)",
+    )
     parser.add_argument("--repo-id", default=None)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--max-attempts", type=int, default=None)

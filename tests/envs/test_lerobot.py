@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 from env_helpers import requires_gl
 from lerobot.configs import FeatureType, NormalizationMode, PolicyFeature
@@ -17,6 +18,8 @@ from lerobot.envs.utils import env_to_policy_features, preprocess_observation
 
 import lerobot_hop  # noqa: F401  (registers the env types)
 from lerobot_hop.envs.configs import GYM_TASKS
+from lerobot_hop.envs.experts import OpenCabinetExpert
+from lerobot_hop.envs.record import make_task_env, run_expert_episode
 from lerobot_hop.features import ACTION, ENVIRONMENT_STATE, STATE, dataset_features
 from lerobot_hop.robot import NUM_JOINTS
 
@@ -148,3 +151,27 @@ def test_record_demos_writes_successful_episodes(tmp_path):
     moved = first["observation.pointcloud"][:, 0] - last["observation.pointcloud"][:, 0]
     assert float(moved.mean()) > 0.3
     assert first["task"] == "open the drawer"
+    # provenance names each episode's seed: replaying it gives the recorded actions
+    provenance = pd.read_parquet(root / "meta" / "hop_provenance.parquet")
+    assert list(provenance.episode_index) == [0, 1]
+    replay = run_expert_episode(
+        make_task_env("hop_open_cabinet"), OpenCabinetExpert(), int(provenance.seed[1])
+    )
+    recorded = dataset.hf_dataset.filter(lambda row: row["episode_index"] == 1)["action"]
+    np.testing.assert_allclose(
+        np.stack([f["action"] for f in replay.frames]), np.asarray(recorded), atol=1e-6
+    )
+    assert (root / "README.md").read_text().count("scripted-demos") >= 1
+
+
+def test_record_demos_leaves_nothing_at_root_when_it_fails(tmp_path):
+    from lerobot_hop.envs.record import record_demos
+
+    root = tmp_path / "demos"
+    # the drawer cannot be opened in 5 steps: every attempt fails
+    with pytest.raises(RuntimeError, match="only 0/1 successful demos"):
+        record_demos("hop_open_cabinet", 1, root, max_attempts=2, episode_length=5, progress=False)
+    assert not root.exists()
+    root.mkdir()
+    with pytest.raises(FileExistsError, match="exists"):
+        record_demos("hop_open_cabinet", 1, root, progress=False)
