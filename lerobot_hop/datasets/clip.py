@@ -184,13 +184,6 @@ class HandObjectClip:
         pose = self.object_pose if t is None else self.object_pose[t]
         return self.object_points @ np.swapaxes(pose[..., :3, :3], -1, -2) + pose[..., None, :3, 3]
 
-    def object_mesh_world(self, t: int) -> tuple[np.ndarray, np.ndarray] | None:
-        """The object mesh (vertices, faces) placed at frame t, or None without a mesh."""
-        if self.object_vertices is None:
-            return None
-        pose = self.object_pose[t]
-        return self.object_vertices @ pose[:3, :3].T + pose[:3, 3], self.object_faces
-
     def hand_object_distance(self) -> np.ndarray:
         """Per frame, the smallest keypoint-to-object-point distance (T,), in metres."""
         tree = cKDTree(self.object_points)

@@ -21,7 +21,7 @@ POSTURE_SIZE = 22
 FINGER_SLICES = {
     name: slice(4 * i, 4 * i + 4) for i, name in enumerate(("index", "middle", "ring", "little"))
 }
-THUMB = slice(16, 22)
+THUMB = slice(16, POSTURE_SIZE)
 FINGER_KEYPOINTS = {
     "index": (5, 6, 7, 8),
     "middle": (9, 10, 11, 12),

@@ -22,6 +22,7 @@ from lerobot_hop.features import ENV_AGENT_POS, ENV_ENVIRONMENT_STATE, ENV_POINT
 from lerobot_hop.robot import (
     FINGERTIPS,
     NUM_JOINTS,
+    PALM_BODY,
     SceneConfig,
     actuator_indices,
     control_substeps,
@@ -144,7 +145,7 @@ class HopTaskEnv(gym.Env, abc.ABC):
         self._substeps = control_substeps(model)
         self._robot_geoms = robot_geom_ids(model)
         self._tip_sites = np.array([model.site(site_name(t)).id for t in FINGERTIPS])
-        self._palm_body = model.body("palm").id
+        self._palm_body = model.body(PALM_BODY).id
         self._on_activate()
 
     @abc.abstractmethod

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from lerobot_hop.robot import ARM_JOINTS, joint_limits, load_pinocchio_model
+from lerobot_hop.robot import ARM_JOINTS, PALM_BODY, joint_limits, load_pinocchio_model
 
 NUM_ARM = len(ARM_JOINTS)
 
@@ -20,7 +20,7 @@ class ArmIK:
 
     def __init__(
         self,
-        frame: str = "palm",
+        frame: str = PALM_BODY,
         damping: float = 1e-3,
         rotation_weight: float = 0.3,
         rest: np.ndarray | None = None,
@@ -76,6 +76,3 @@ class ArmIK:
                 q[:NUM_ARM] + np.clip(step, -0.2, 0.2), self.limits[:, 0], self.limits[:, 1]
             )
         return q
-
-    def position_error(self, q: np.ndarray, target: np.ndarray) -> float:
-        return float(np.linalg.norm(self.pose(q)[:3, 3] - target[:3, 3]))

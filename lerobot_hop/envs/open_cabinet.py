@@ -165,7 +165,6 @@ class OpenCabinetEnv(HopTaskEnv):
     def _on_activate(self) -> None:
         self.drawer_body = self.model.body("drawer").id
         self.cabinet_body = self.model.body("cabinet").id
-        self.handle_geom = self.model.geom("handle").id
         self._slide_qpos = self.model.joint("drawer_slide").qposadr[0]
         self.points_body = self.drawer_body
 

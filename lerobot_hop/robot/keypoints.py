@@ -33,9 +33,6 @@ HUMAN_TO_ROBOT: dict[int, str] = {
 
 ROBOT_KEYPOINTS: tuple[str, ...] = ("palm", *HUMAN_TO_ROBOT.values())
 FINGERTIPS: tuple[str, ...] = ("ff_tip", "mf_tip", "rf_tip", "th_tip")
-HUMAN_FINGERTIPS: tuple[int, ...] = (8, 12, 16, 4)  # same order as FINGERTIPS
-# dex-retargeting's Allegro target set: the four tips and one intermediate joint per finger.
-DEX_RETARGETING_HUMAN = (4, 8, 12, 16, 2, 6, 10, 14)
 
 
 def site_name(keypoint: str) -> str:

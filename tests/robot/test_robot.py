@@ -8,6 +8,7 @@ import pytest
 
 from lerobot_hop.robot import (
     FINGERTIPS,
+    FLANGE_SITE,
     JOINT_NAMES,
     ROBOT_KEYPOINTS,
     RobotKinematics,
@@ -98,7 +99,7 @@ def test_pinocchio_jacobian_matches_finite_differences():
 def test_hand_is_mounted_095_m_out_along_the_flange_axis():
     kinematics = RobotKinematics()
     for q in random_configurations(3, seed=2):
-        flange = kinematics.frame_pose(q, "attachment_site")
+        flange = kinematics.frame_pose(q, FLANGE_SITE)
         palm = kinematics.frame_pose(q, "palm")
         np.testing.assert_allclose(palm[:3, 3], flange[:3, 3] + 0.095 * flange[:3, 2], atol=1e-9)
 

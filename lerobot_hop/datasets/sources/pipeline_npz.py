@@ -33,8 +33,6 @@ from lerobot_hop.datasets.sources.placement import (
     world_from_camera_up,
 )
 
-PIPELINE_SCHEMA = "hop-pipeline/1"
-
 
 def fit_rigid(reference: np.ndarray, observed: np.ndarray) -> np.ndarray:
     """Least-squares rigid transforms (T, 4, 4) taking reference points (N, 3) onto observed (T, N, 3)
