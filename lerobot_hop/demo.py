@@ -18,6 +18,7 @@ import argparse
 import json
 import os
 import shlex
+import shutil
 import subprocess
 import sys
 import time
@@ -38,6 +39,8 @@ class Stage:
     name: str
     done: Callable[[Path], Path]  # the output whose existence means the stage is complete
     command: Callable[[Path], list[str]]
+    # what an interrupted run of a command that cannot resume leaves behind: removed before a rerun
+    leftovers: Callable[[Path], Path] | None = None
 
 
 def _retarget(out: Path) -> list[str]:
@@ -87,11 +90,12 @@ def _evaluate(out: Path) -> list[str]:
 
 
 STAGES = (
+    # hop-retarget resumes from its finished chunks; envs.record writes its dataset only when complete
     Stage("retarget", lambda out: out / "retarget" / "dataset" / "meta" / "info.json", _retarget),
-    Stage("pretrain", lambda out: _checkpoint(out, "hop_prior"), _pretrain),
+    Stage("pretrain", lambda out: _checkpoint(out, "hop_prior"), _pretrain, lambda out: out / "hop_prior"),
     Stage("demos", lambda out: out / "demos" / TASK / "meta" / "info.json", _demos),
-    Stage("finetune", lambda out: _checkpoint(out, "hop_bc"), _finetune),
-    Stage("evaluate", lambda out: out / "eval" / "eval_info.json", _evaluate),
+    Stage("finetune", lambda out: _checkpoint(out, "hop_bc"), _finetune, lambda out: out / "hop_bc"),
+    Stage("evaluate", lambda out: out / "eval" / "eval_info.json", _evaluate, lambda out: out / "eval"),
 )
 
 
@@ -99,6 +103,9 @@ def run_stage(stage: Stage, out: Path) -> None:
     if stage.done(out).exists():
         console.print(f"[green]✓ {stage.name}[/] already done ({stage.done(out)})")
         return
+    if stage.leftovers is not None and stage.leftovers(out).exists():
+        console.print(f"[yellow]removing an interrupted {stage.name} run: {stage.leftovers(out)}[/]")
+        shutil.rmtree(stage.leftovers(out))
     command = stage.command(out)
     console.rule(f"[bold]{stage.name}")
     console.print(f"[dim]$ {shlex.join(command)}[/]")
