@@ -13,13 +13,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
-import numpy as np
 from lerobot.utils.io_utils import write_video
 
+from lerobot_hop.contact_sheet import contact_sheet
 from lerobot_hop.envs.configs import GYM_TASKS
 from lerobot_hop.envs.record import EXPERTS, Episode, make_task_env, run_expert_episode
 from lerobot_hop.features import FPS
@@ -34,32 +30,6 @@ def render_rollout(env_type: str, seed: int = 0) -> Episode:
         env.close()
 
 
-def contact_sheet(rollouts: dict[str, Episode], path: Path, frames: int = 5) -> None:
-    """One row per task: `frames` evenly spaced instants of its rollout."""
-    fig, axes = plt.subplots(
-        len(rollouts), frames, figsize=(2.2 * frames, 2.4 * len(rollouts)), squeeze=False
-    )
-    for row, (env_type, episode) in zip(axes, rollouts.items(), strict=True):
-        instants = np.linspace(0, len(episode.images) - 1, frames).round().astype(int)
-        for ax, step in zip(row, instants, strict=True):
-            ax.imshow(episode.images[step])
-            ax.set_title(f"t = {step / FPS:.1f} s", fontsize=7)
-            ax.axis("off")
-        outcome = "success" if episode.success else "failure"
-        row[0].text(
-            -0.05,
-            0.5,
-            f"{env_type}\n{episode.variant}\n{outcome}",
-            transform=row[0].transAxes,
-            ha="right",
-            va="center",
-            fontsize=8,
-        )
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -70,17 +40,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=Path("outputs/tasks"))
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    rollouts = {}
+    rows = {}
     for env_type in args.env_type or sorted(GYM_TASKS):
-        rollouts[env_type] = episode = render_rollout(env_type, args.seed)
+        episode = render_rollout(env_type, args.seed)
+        outcome = "success" if episode.success else "failure"
         video = args.out / f"{env_type}.mp4"
         write_video(video, episode.images, FPS)
-        print(
-            f"{env_type}: {len(episode.frames)} steps, {episode.variant}, "
-            f"{'success' if episode.success else 'failure'} -> {video}"
-        )
+        print(f"{env_type}: {len(episode.frames)} steps, {episode.variant}, {outcome} -> {video}")
+        rows[f"{env_type}\n{episode.variant}\n{outcome}"] = episode.images
     sheet = args.out / "tasks.png"
-    contact_sheet(rollouts, sheet, args.frames)
+    contact_sheet(rows, sheet, args.frames)
     print(f"contact sheet -> {sheet}")
 
 

@@ -1,11 +1,6 @@
-"""Helpers for the task tests: env classes by LeRobot type and an offscreen-GL probe."""
+"""Helpers for the task tests: env classes by LeRobot type."""
 
 from __future__ import annotations
-
-import functools
-
-import mujoco
-import pytest
 
 from lerobot_hop.envs.grasp_lift import GraspLiftEnv
 from lerobot_hop.envs.lift_throw import LiftThrowEnv
@@ -16,18 +11,3 @@ ENV_CLASSES = {
     "hop_lift_throw": LiftThrowEnv,
     "hop_open_cabinet": OpenCabinetEnv,
 }
-
-
-@functools.cache
-def gl_available() -> bool:
-    try:
-        renderer = mujoco.Renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 8, 8)
-    except Exception:
-        return False
-    renderer.close()
-    return True
-
-
-requires_gl = pytest.mark.skipif(
-    not gl_available(), reason="no offscreen OpenGL (set MUJOCO_GL=egl or osmesa)"
-)

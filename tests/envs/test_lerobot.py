@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from env_helpers import requires_gl
+from gl_helpers import requires_gl
 from lerobot.configs import FeatureType, NormalizationMode, PolicyFeature
 from lerobot.envs.factory import make_env, make_env_config
 from lerobot.envs.utils import env_to_policy_features, preprocess_observation

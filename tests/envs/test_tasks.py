@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from env_helpers import gl_available, requires_gl
+from gl_helpers import gl_available, requires_gl
 from gymnasium.utils.env_checker import check_env
 from scipy.spatial import Delaunay
 

@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
+from gl_helpers import requires_gl
 from retarget_motion import motion_clip, robot_motion
 
 from lerobot_hop.datasets.export import ATTEMPTS_FILE, load_provenance
@@ -254,3 +255,27 @@ def test_episodes_per_clip_can_be_capped(tmp_path):
     summary = json.loads((tmp_path / "out/summary.json").read_text())
     assert summary["kept"] == 2 and summary["episodes"] == 1
     assert load_provenance(tmp_path / "out/dataset")["attempt"].tolist() == [0]
+
+
+@requires_gl
+def test_render_replays_an_episode_at_its_table(reference, tmp_path):
+    import av
+
+    from lerobot_hop.retarget.render import load_episode, render_episode
+    from lerobot_hop.retarget.render import main as render_main
+    from lerobot_hop.robot import SceneConfig
+
+    dataset = reference / "dataset"
+    render_main([str(dataset), "--episodes", "0", "--frames", "3", "--out", str(tmp_path)])
+    with av.open(str(tmp_path / "episode_000000.mp4")) as video:
+        frames = np.stack([frame.to_ndarray(format="rgb24") for frame in video.decode(video=0)]).astype(int)
+    table = dataset_table(dataset)
+    assert len(frames) == int((table["episode_index"] == 0).sum())
+    # the robot is drawn at the recorded states, and the object points on top
+    states, points = load_episode(dataset, 0)
+    no_points = np.zeros((2, 0, 3))
+    start, end = render_episode(states[[0, -1]], no_points, SceneConfig())
+    assert np.abs(start.astype(int) - end.astype(int)).mean() > 0.5
+    (with_points,) = render_episode(states[:1], points[:1], SceneConfig())
+    assert np.abs(with_points.astype(int) - start.astype(int)).max() > 100
+    assert (tmp_path / "episodes.png").stat().st_size > 10_000

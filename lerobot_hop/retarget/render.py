@@ -1,0 +1,110 @@
+"""Look at retargeted episodes: the robot replaying `observation.state` at its episode's table, with
+the recorded object point cloud drawn as dots, as one MP4 per episode and a contact sheet.
+
+    python -m lerobot_hop.retarget.render outputs/demo/retarget/dataset               # episodes 0-3
+    python -m lerobot_hop.retarget.render DATASET --episodes 0 7 12 --out outputs/retarget_views
+
+This is what the data engine hands the policy (joint states and object points), so it is the view
+to check a dataset by eye. Needs offscreen OpenGL (`MUJOCO_GL=egl` or `osmesa`).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pandas as pd
+from lerobot.utils.io_utils import write_video
+
+from lerobot_hop.contact_sheet import contact_sheet
+from lerobot_hop.datasets.export import PROVENANCE_FILE
+from lerobot_hop.features import FPS, POINTCLOUD, STATE
+from lerobot_hop.robot import SceneConfig, joint_qpos_indices, load_scene_model
+
+# an oblique free camera from the robot's front right, framing the robot and the table
+CAMERA_LOOKAT, CAMERA_DISTANCE, CAMERA_AZIMUTH, CAMERA_ELEVATION = (0.45, 0.0, 0.12), 1.1, 145.0, -30.0
+POINT_RADIUS = 0.005
+POINT_RGBA = np.array([0.85, 0.3, 0.15, 1.0], dtype=np.float32)
+
+
+def load_episode(root: Path, episode: int) -> tuple[np.ndarray, np.ndarray]:
+    """(T, 23) joint states and (T, P, 3) object points of one episode, from the dataset's parquet."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    dataset = LeRobotDataset(f"local/{root.name}", root=root)  # read from `root`; the id is a label
+    if not 0 <= episode < dataset.num_episodes:
+        raise ValueError(f"{root}: no episode {episode} (the dataset has {dataset.num_episodes})")
+    meta = dataset.meta.episodes[episode]
+    rows = dataset.hf_dataset.select(range(meta["dataset_from_index"], meta["dataset_to_index"]))
+    rows = rows.with_format("numpy")
+    return np.asarray(rows[STATE]), np.asarray(rows[POINTCLOUD])
+
+
+def render_episode(
+    states: np.ndarray, points: np.ndarray, scene: SceneConfig, size: tuple[int, int] = (360, 480)
+) -> list[np.ndarray]:
+    """RGB frames of the robot at each state with that frame's object points."""
+    model = load_scene_model(scene)
+    data = mujoco.MjData(model)
+    qpos = joint_qpos_indices(model)
+    renderer = mujoco.Renderer(model, *size)
+    camera = mujoco.MjvCamera()
+    camera.lookat[:] = CAMERA_LOOKAT
+    camera.distance, camera.azimuth, camera.elevation = CAMERA_DISTANCE, CAMERA_AZIMUTH, CAMERA_ELEVATION
+    frames = []
+    try:
+        for state, cloud in zip(states, points, strict=True):
+            data.qpos[qpos] = state
+            mujoco.mj_kinematics(model, data)
+            renderer.update_scene(data, camera=camera)
+            _add_points(renderer.scene, cloud)
+            frames.append(renderer.render())
+    finally:
+        renderer.close()
+    return frames
+
+
+def _add_points(scene: mujoco.MjvScene, cloud: np.ndarray) -> None:
+    size = np.array([POINT_RADIUS, 0.0, 0.0])
+    for point in cloud[: scene.maxgeom - scene.ngeom]:
+        mujoco.mjv_initGeom(
+            scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE, size, point, np.eye(3).ravel(), POINT_RGBA
+        )
+        scene.ngeom += 1
+
+
+def episode_scene(provenance: pd.DataFrame, episode: int) -> SceneConfig:
+    """The table of the attempt that produced `episode` (each attempt moved it)."""
+    row = provenance.set_index("episode_index").loc[episode]
+    return SceneConfig(
+        table_center_xy=(float(row.table_x), float(row.table_y)), table_yaw=float(row.table_yaw)
+    )
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("dataset", type=Path, help="a hop-retarget dataset directory (…/dataset)")
+    parser.add_argument("--episodes", type=int, nargs="+", default=[0, 1, 2, 3])
+    parser.add_argument("--frames", type=int, default=5, help="instants per episode in the PNG")
+    parser.add_argument("--out", type=Path, default=Path("outputs/retarget_views"))
+    args = parser.parse_args(argv)
+    provenance = pd.read_parquet(args.dataset / PROVENANCE_FILE)
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows = {}
+    for episode in args.episodes:
+        states, points = load_episode(args.dataset, episode)
+        frames = render_episode(states, points, episode_scene(provenance, episode))
+        video = args.out / f"episode_{episode:06d}.mp4"
+        write_video(video, frames, FPS)
+        info = provenance.set_index("episode_index").loc[episode]
+        print(f"episode {episode}: {info.clip_id} attempt {info.attempt}, {len(frames)} frames -> {video}")
+        rows[f"episode {episode}\n{info.clip_id}\n{info.source_object_name}"] = frames
+    sheet = args.out / "episodes.png"
+    contact_sheet(rows, sheet, args.frames)
+    print(f"contact sheet -> {sheet}")
+
+
+if __name__ == "__main__":
+    main()
