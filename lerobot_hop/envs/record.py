@@ -10,6 +10,7 @@ with the pretraining dataset's features (`lerobot_hop.features.dataset_features`
 from __future__ import annotations
 
 import argparse
+import contextlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -108,7 +109,7 @@ def record_demos(
     env = make_task_env(env_type, episode_length, **env_kwargs)
     expert = EXPERTS[env_type]()
     provenance = []
-    with staged_directory(root) as staging:
+    with staged_directory(root) as staging, contextlib.closing(env):
         dataset = LeRobotDataset.create(
             repo_id=repo_id,
             fps=FPS,
@@ -131,14 +132,12 @@ def record_demos(
                             "env_type": env_type,
                             "seed": seed + attempts,
                             "object": episode.variant,
-                            "attempt": attempts,
                         }
                     )
                     bar.update(1)
                 attempts += 1
                 bar.set_postfix(attempts=attempts, success_rate=f"{dataset.num_episodes / attempts:.0%}")
         dataset.finalize()
-        env.close()
         if dataset.num_episodes < num_demos:
             raise RuntimeError(
                 f"only {dataset.num_episodes}/{num_demos} successful demos in {attempts} attempts"
