@@ -103,9 +103,10 @@ def run_stage(stage: Stage, out: Path) -> None:
     if stage.done(out).exists():
         console.print(f"[green]✓ {stage.name}[/] already done ({stage.done(out)})")
         return
-    if stage.leftovers is not None and stage.leftovers(out).exists():
-        console.print(f"[yellow]removing an interrupted {stage.name} run: {stage.leftovers(out)}[/]")
-        shutil.rmtree(stage.leftovers(out))
+    leftovers = stage.leftovers(out) if stage.leftovers is not None else None
+    if leftovers is not None and leftovers.exists():
+        console.print(f"[yellow]removing an interrupted {stage.name} run: {leftovers}[/]")
+        shutil.rmtree(leftovers)
     command = stage.command(out)
     console.rule(f"[bold]{stage.name}")
     console.print(f"[dim]$ {shlex.join(command)}[/]")

@@ -19,7 +19,7 @@ import pandas as pd
 from lerobot.utils.io_utils import write_video
 
 from lerobot_hop.contact_sheet import contact_sheet
-from lerobot_hop.datasets.export import PROVENANCE_FILE
+from lerobot_hop.datasets.export import load_provenance
 from lerobot_hop.features import FPS, POINTCLOUD, STATE
 from lerobot_hop.robot import SceneConfig, joint_qpos_indices, load_scene_model
 
@@ -29,13 +29,17 @@ POINT_RADIUS = 0.005
 POINT_RGBA = np.array([0.85, 0.3, 0.15, 1.0], dtype=np.float32)
 
 
-def load_episode(root: Path, episode: int) -> tuple[np.ndarray, np.ndarray]:
-    """(T, 23) joint states and (T, P, 3) object points of one episode, from the dataset's parquet."""
+def open_dataset(root: Path):
+    """The LeRobotDataset at `root` (read from disk; the repo id is only a label)."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    dataset = LeRobotDataset(f"local/{root.name}", root=root)  # read from `root`; the id is a label
+    return LeRobotDataset(f"local/{root.name}", root=root)
+
+
+def episode_arrays(dataset, episode: int) -> tuple[np.ndarray, np.ndarray]:
+    """(T, 23) joint states and (T, P, 3) object points of one episode."""
     if not 0 <= episode < dataset.num_episodes:
-        raise ValueError(f"{root}: no episode {episode} (the dataset has {dataset.num_episodes})")
+        raise ValueError(f"{dataset.root}: no episode {episode} (the dataset has {dataset.num_episodes})")
     meta = dataset.meta.episodes[episode]
     rows = dataset.hf_dataset.select(range(meta["dataset_from_index"], meta["dataset_to_index"]))
     rows = rows.with_format("numpy")
@@ -75,11 +79,11 @@ def _add_points(scene: mujoco.MjvScene, cloud: np.ndarray) -> None:
         scene.ngeom += 1
 
 
-def episode_scene(provenance: pd.DataFrame, episode: int) -> SceneConfig:
-    """The table of the attempt that produced `episode` (each attempt moved it)."""
-    row = provenance.set_index("episode_index").loc[episode]
+def episode_scene(provenance: pd.Series) -> SceneConfig:
+    """The table of the attempt that produced an episode (each attempt moved it)."""
     return SceneConfig(
-        table_center_xy=(float(row.table_x), float(row.table_y)), table_yaw=float(row.table_yaw)
+        table_center_xy=(float(provenance.table_x), float(provenance.table_y)),
+        table_yaw=float(provenance.table_yaw),
     )
 
 
@@ -90,15 +94,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--frames", type=int, default=5, help="instants per episode in the PNG")
     parser.add_argument("--out", type=Path, default=Path("outputs/retarget_views"))
     args = parser.parse_args(argv)
-    provenance = pd.read_parquet(args.dataset / PROVENANCE_FILE)
+    dataset = open_dataset(args.dataset)
+    provenance = load_provenance(args.dataset).set_index("episode_index")
     args.out.mkdir(parents=True, exist_ok=True)
     rows = {}
     for episode in args.episodes:
-        states, points = load_episode(args.dataset, episode)
-        frames = render_episode(states, points, episode_scene(provenance, episode))
+        states, points = episode_arrays(dataset, episode)
+        info = provenance.loc[episode]
+        frames = render_episode(states, points, episode_scene(info))
         video = args.out / f"episode_{episode:06d}.mp4"
         write_video(video, frames, FPS)
-        info = provenance.set_index("episode_index").loc[episode]
         print(f"episode {episode}: {info.clip_id} attempt {info.attempt}, {len(frames)} frames -> {video}")
         rows[f"episode {episode}\n{info.clip_id}\n{info.source_object_name}"] = frames
     sheet = args.out / "episodes.png"

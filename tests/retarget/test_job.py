@@ -261,7 +261,7 @@ def test_episodes_per_clip_can_be_capped(tmp_path):
 def test_render_replays_an_episode_at_its_table(reference, tmp_path):
     import av
 
-    from lerobot_hop.retarget.render import load_episode, render_episode
+    from lerobot_hop.retarget.render import episode_arrays, open_dataset, render_episode
     from lerobot_hop.retarget.render import main as render_main
     from lerobot_hop.robot import SceneConfig
 
@@ -272,7 +272,7 @@ def test_render_replays_an_episode_at_its_table(reference, tmp_path):
     table = dataset_table(dataset)
     assert len(frames) == int((table["episode_index"] == 0).sum())
     # the robot is drawn at the recorded states, and the object points on top
-    states, points = load_episode(dataset, 0)
+    states, points = episode_arrays(open_dataset(dataset), 0)
     no_points = np.zeros((2, 0, 3))
     start, end = render_episode(states[[0, -1]], no_points, SceneConfig())
     assert np.abs(start.astype(int) - end.astype(int)).mean() > 0.5
