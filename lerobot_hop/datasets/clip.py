@@ -4,16 +4,26 @@ A ``HandObjectClip`` is a human hand trajectory (21 MANO-order keypoints, metres
 with the robot base at the origin) plus the manipulated object as surface points in its own frame
 and its world pose per frame. Constructing a clip checks its structure (shapes, finite values,
 increasing timestamps, rigid poses), so every method can trust its arrays; ``validate`` adds the
-checks that decide whether a clip is usable for retargeting (units, length, contact, hand side).
+checks that decide whether a clip is usable for retargeting (units, length, contact, hand side,
+unobserved gaps).
+
+Real data has frames where the hand or the object was not seen. A clip says so per frame
+(``hand_observed``, ``object_observed``): False marks a frame whose value was interpolated, so
+nothing downstream mistakes an invented frame for a measurement. Gaps longer than ``MAX_GAP_S``
+are not trusted to interpolation: ``validate`` rejects them and ``split_at_gaps`` cuts them out.
 """
 
 from __future__ import annotations
 
+import zipfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from scipy.spatial import cKDTree
+
+from lerobot_hop.datasets.interpolate import frame_ranges, observed_span, runs, slerp_rotations
 
 CONTROL_FPS = 20.0
 MIN_FRAMES = 16
@@ -36,7 +46,11 @@ MAX_HAND_SPAN = 0.3
 MIN_HAND_SPAN = 0.05
 # Keypoints are joint centres, ~1 cm inside the skin: a hand touching the object comes this close.
 NEAR_OBJECT_DISTANCE = 0.05
-SCHEMA = "hop-clip/1"
+# The longest stretch (from the last observed frame before to the first after) that may be filled
+# by interpolation: 4 missing frames at 20 Hz, 6 at 30 Hz. A hand moves ~5 cm in that time.
+MAX_GAP_S = 0.25
+SCHEMA = "hop-clip/2"  # /2 added hand_observed and object_observed; /1 files load as fully observed
+READABLE_SCHEMAS = ("hop-clip/1", SCHEMA)
 SIDES = ("right", "left")
 _MIRROR = np.diag([1.0, -1.0, 1.0])  # reflection through the world x-z plane
 _MIRROR4 = np.diag([1.0, -1.0, 1.0, 1.0])
@@ -51,6 +65,15 @@ class ClipError(ValueError):
         self.message = message
 
 
+class Gap(NamedTuple):
+    """A run of frames where the hand or the object was not observed (its values interpolated)."""
+
+    part: str  # "hand" or "object"
+    start: int  # first unobserved frame
+    stop: int  # one past the last
+    seconds: float  # from the last observed frame before the run to the first one after it
+
+
 @dataclass(frozen=True)
 class ClipSource:
     """Where a clip came from, carried into exported datasets for provenance and licensing."""
@@ -60,6 +83,10 @@ class ClipSource:
     object_name: str = "unknown"
     licence: str = "unknown"
     notes: str = ""
+
+    def noted(self, *notes: str) -> ClipSource:
+        """This source with ``notes`` appended ("; "-separated; empty ones skipped)."""
+        return replace(self, notes="; ".join(n for n in (self.notes, *notes) if n))
 
 
 @dataclass(frozen=True)
@@ -84,7 +111,8 @@ class HandObjectClip:
     keypoints: (T, 21, 3) world positions, MANO/OpenPose order. timestamps: (T,) seconds,
     strictly increasing. object_points: (N, 3) surface points in the object frame.
     object_pose: (T, 4, 4) world-from-object. object_vertices/object_faces: optional mesh in the
-    object frame (faces index vertices).
+    object frame (faces index vertices). hand_observed/object_observed: (T,) bool, False where the
+    source did not see the hand / the object and the value is interpolated (default: all seen).
     """
 
     keypoints: np.ndarray
@@ -96,6 +124,8 @@ class HandObjectClip:
     object_vertices: np.ndarray | None = None
     object_faces: np.ndarray | None = None
     table: Table | None = None
+    hand_observed: np.ndarray | None = None
+    object_observed: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.source, ClipSource):
@@ -129,6 +159,17 @@ class HandObjectClip:
             self.object_faces = faces.astype(np.int64)
         if self.table is not None and not isinstance(self.table, Table):
             raise ClipError(self.clip_id, f"table must be a Table or None, got {type(self.table).__name__}")
+        self.hand_observed = self._mask("hand_observed", self.hand_observed, t)
+        self.object_observed = self._mask("object_observed", self.object_observed, t)
+
+    def _mask(self, name: str, value: object, t: int) -> np.ndarray:
+        if value is None:
+            return np.ones(t, dtype=bool)
+        raw = np.asarray(value)
+        mask = self._array(name, raw.astype(np.int8) if raw.dtype == bool else raw, (t,))
+        if np.any((mask != 0) & (mask != 1)):
+            raise ClipError(self.clip_id, f"{name} must hold booleans")
+        return mask.astype(bool)
 
     def _array(self, name: str, value: object, shape: tuple[int | None, ...]) -> np.ndarray:
         try:
@@ -184,6 +225,27 @@ class HandObjectClip:
         pose = self.object_pose if t is None else self.object_pose[t]
         return self.object_points @ np.swapaxes(pose[..., :3, :3], -1, -2) + pose[..., None, :3, 3]
 
+    @property
+    def interpolated_fraction(self) -> float:
+        """Share of frames where the hand or the object (or both) is interpolated, not observed."""
+        return float(np.mean(~(self.hand_observed & self.object_observed)))
+
+    def gaps(self) -> list[Gap]:
+        """Every unobserved run of the hand, then of the object, in frame order."""
+        t, last = self.timestamps, self.num_frames - 1
+        return [
+            Gap(part, a, b, float(t[min(b, last)] - t[max(a - 1, 0)]))
+            for part, mask in (("hand", self.hand_observed), ("object", self.object_observed))
+            for a, b in runs(~mask)
+        ]
+
+    def observation_record(self) -> dict[str, list[bool]]:
+        """The observation masks as plain lists, for provenance next to exported episodes."""
+        return {
+            "hand_observed": self.hand_observed.tolist(),
+            "object_observed": self.object_observed.tolist(),
+        }
+
     def hand_object_distance(self) -> np.ndarray:
         """Per frame, the smallest keypoint-to-object-point distance (T,), in metres."""
         tree = cKDTree(self.object_points)
@@ -194,8 +256,13 @@ class HandObjectClip:
 
     # --- checks and transforms -------------------------------------------------------------------
 
-    def validate(self, *, fps: float = CONTROL_FPS, min_frames: int = MIN_FRAMES) -> HandObjectClip:
-        """Raise ClipError unless the clip is usable for retargeting; return self for chaining."""
+    def validate(
+        self, *, fps: float = CONTROL_FPS, min_frames: int = MIN_FRAMES, max_gap_s: float | None = MAX_GAP_S
+    ) -> HandObjectClip:
+        """Raise ClipError unless the clip is usable for retargeting; return self for chaining.
+
+        ``max_gap_s``: the longest unobserved stretch accepted as interpolated (None: any).
+        """
         span = np.linalg.norm(self.keypoints - self.keypoints[:, :1], axis=-1).max(axis=1)
         median_span = float(np.median(span))
         if median_span > MAX_HAND_SPAN:
@@ -203,6 +270,16 @@ class HandObjectClip:
             raise ClipError(self.clip_id, f"hand span {median_span:.3g} m exceeds {MAX_HAND_SPAN} m{hint}")
         if median_span < MIN_HAND_SPAN:
             raise ClipError(self.clip_id, f"hand span {median_span:.3g} m is below {MIN_HAND_SPAN} m")
+        long = self._long_gaps(max_gap_s)
+        if long:
+            gap, t = long[0], self.timestamps
+            more = f" (and {len(long) - 1} more)" if len(long) > 1 else ""
+            raise ClipError(
+                self.clip_id,
+                f"{gap.part} unobserved for {gap.seconds:.2f} s at frames {frame_ranges([gap[1:3]])} "
+                f"(t = {t[gap.start]:.2f}-{t[gap.stop - 1]:.2f} s){more}, longer than the {max_gap_s:g} s "
+                "that may be interpolated: cut such gaps out with split_at_gaps()",
+            )
         frames = int(np.floor(self.duration * fps + 1e-6)) + 1
         if frames < min_frames:
             raise ClipError(self.clip_id, f"{frames} frames at {fps:g} Hz, fewer than {min_frames}")
@@ -218,15 +295,67 @@ class HandObjectClip:
             )
         return self
 
-    def prepare(self, *, fps: float = CONTROL_FPS, mirror_left: bool = False) -> HandObjectClip:
-        """The standard path to retargeting: mirror a left hand if asked, resample, validate."""
+    def prepare(
+        self, *, fps: float = CONTROL_FPS, mirror_left: bool = False, max_gap_s: float | None = MAX_GAP_S
+    ) -> HandObjectClip:
+        """The standard path to retargeting: mirror a left hand if asked, resample, validate.
+
+        Gaps are judged on the source frames: resampling marks every new frame that mixes an
+        interpolated one, which widens a gap by up to two output frames.
+        """
         clip = self.mirror_to_right() if mirror_left and self.side == "left" else self
-        clip.validate(fps=fps)
-        return clip.resample(fps).validate(fps=fps)
+        clip.validate(fps=fps, max_gap_s=max_gap_s)
+        return clip.resample(fps).validate(fps=fps, max_gap_s=None)
+
+    def _long_gaps(self, max_gap_s: float | None) -> list[Gap]:
+        if max_gap_s is None:
+            return []
+        return [gap for gap in self.gaps() if gap.seconds > max_gap_s + 1e-9]
+
+    def split_at_gaps(self, max_gap_s: float = MAX_GAP_S) -> list[HandObjectClip]:
+        """The parts of the clip between its gaps longer than ``max_gap_s``, each trimmed to start
+        and end on a frame where hand and object were both observed; parts shorter than 2 frames
+        are dropped. Without long gaps, ``[self]``. Parts are ``<sequence_id>/part<k>``, timestamps
+        kept (so they still say where in the source each part lies)."""
+        cut = np.zeros(self.num_frames, dtype=bool)
+        for gap in self._long_gaps(max_gap_s):
+            cut[gap.start : gap.stop] = True
+        if not cut.any():
+            return [self]
+        pieces = []
+        for a, b in runs(~cut):
+            span = observed_span(self.hand_observed[a:b], self.object_observed[a:b])
+            if span is not None and span[1] - span[0] >= 2:
+                pieces.append((a + span[0], a + span[1]))
+        t = self.timestamps
+        return [
+            self._frames(
+                a,
+                b,
+                replace(self.source, sequence_id=f"{self.source.sequence_id}/part{k}").noted(
+                    f"part {k} of {len(pieces)}: frames {a}-{b - 1} (t = {t[a]:.2f}-{t[b - 1]:.2f} s), "
+                    f"cut at gaps longer than {max_gap_s:g} s"
+                ),
+            )
+            for k, (a, b) in enumerate(pieces, start=1)
+        ]
+
+    def _frames(self, start: int, stop: int, source: ClipSource) -> HandObjectClip:
+        keep = slice(start, stop)
+        return replace(
+            self,
+            keypoints=self.keypoints[keep],
+            timestamps=self.timestamps[keep],
+            object_pose=self.object_pose[keep],
+            hand_observed=self.hand_observed[keep],
+            object_observed=self.object_observed[keep],
+            source=source,
+        )
 
     def resample(self, fps: float = CONTROL_FPS) -> HandObjectClip:
         """Uniform frames at ``fps`` from the first timestamp: keypoints and translations linearly,
-        object rotations by slerp."""
+        object rotations by slerp. A new frame counts as observed only where every source frame
+        it mixes was."""
         if not np.isfinite(fps) or fps <= 0:
             raise ClipError(self.clip_id, f"fps must be positive, got {fps}")
         n = int(np.floor(self.duration * fps + 1e-6)) + 1
@@ -242,7 +371,18 @@ class HandObjectClip:
             self.object_pose[idx, :3, 3] * (1 - w)[:, None] + self.object_pose[idx + 1, :3, 3] * w[:, None]
         )
         pose[:, :3, :3] = slerp_rotations(self.object_pose[idx, :3, :3], self.object_pose[idx + 1, :3, :3], w)
-        return replace(self, keypoints=kp, timestamps=times, object_pose=pose)
+
+        def carried(mask: np.ndarray) -> np.ndarray:
+            return (mask[idx] | (w >= 1 - 1e-9)) & (mask[idx + 1] | (w <= 1e-9))
+
+        return replace(
+            self,
+            keypoints=kp,
+            timestamps=times,
+            object_pose=pose,
+            hand_observed=carried(self.hand_observed),
+            object_observed=carried(self.object_observed),
+        )
 
     def mirror_to_right(self) -> HandObjectClip:
         """Reflect the whole scene through the world x-z plane (y -> -y), turning a left hand into a
@@ -271,7 +411,7 @@ class HandObjectClip:
     # --- storage ---------------------------------------------------------------------------------
 
     def save(self, path: str | Path) -> Path:
-        """Write the clip to a compressed .npz (schema ``hop-clip/1``, documented in the README)."""
+        """Write the clip to a compressed .npz (schema ``hop-clip/2``, documented in the README)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         arrays: dict[str, np.ndarray] = {
@@ -286,6 +426,8 @@ class HandObjectClip:
             "object_name": np.array(self.source.object_name),
             "licence": np.array(self.source.licence),
             "notes": np.array(self.source.notes),
+            "hand_observed": self.hand_observed,
+            "object_observed": self.object_observed,
         }
         if self.object_vertices is not None:
             arrays["object_vertices"] = self.object_vertices.astype(np.float32)
@@ -300,54 +442,68 @@ class HandObjectClip:
 
     @classmethod
     def load(cls, path: str | Path) -> HandObjectClip:
-        """Read a clip written by ``save``; raises ClipError naming the file when it is not one."""
+        """Read a clip written by ``save`` (``hop-clip/1`` files load as fully observed); raises
+        ClipError naming the file when it is not one."""
         path = Path(path)
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                d = {k: data[k] for k in data.files}
-        except (OSError, ValueError, EOFError) as error:
-            raise ClipError(str(path), f"cannot read clip file: {error}") from None
-        if str(d.get("schema", "")) != SCHEMA:
-            raise ClipError(str(path), f"not a {SCHEMA} file (schema {d.get('schema')!s})")
+        d = read_npz(str(path), path)
+        if str(d.get("schema", "")) not in READABLE_SCHEMAS:
+            raise ClipError(
+                str(path),
+                f"not a clip file: schema {d.get('schema')!s}, readable {', '.join(READABLE_SCHEMAS)}",
+            )
         missing = [k for k in ("keypoints", "timestamps", "object_points", "object_pose") if k not in d]
         if missing:
             raise ClipError(str(path), f"missing arrays {missing}")
-        table = None
-        if "table_height" in d:
-            table = Table(
-                height=float(d["table_height"]),
-                center_xy=tuple(float(v) for v in d["table_center_xy"]),
-                size_xy=tuple(float(v) for v in d["table_size_xy"]),
+        try:
+            table = None
+            if "table_height" in d:
+                table = Table(
+                    height=float(d["table_height"]),
+                    center_xy=tuple(float(v) for v in d["table_center_xy"]),
+                    size_xy=tuple(float(v) for v in d["table_size_xy"]),
+                )
+            source = ClipSource(
+                **{
+                    k: str(d[k])
+                    for k in ("dataset", "sequence_id", "object_name", "licence", "notes")
+                    if k in d
+                }
             )
-        source = ClipSource(
-            **{k: str(d[k]) for k in ("dataset", "sequence_id", "object_name", "licence", "notes") if k in d}
-        )
-        return cls(
-            keypoints=d["keypoints"],
-            timestamps=d["timestamps"],
-            object_points=d["object_points"],
-            object_pose=d["object_pose"],
-            side=str(d.get("side", "right")),
-            source=source,
-            object_vertices=d.get("object_vertices"),
-            object_faces=d.get("object_faces"),
-            table=table,
-        )
+            return cls(
+                keypoints=d["keypoints"],
+                timestamps=d["timestamps"],
+                object_points=d["object_points"],
+                object_pose=d["object_pose"],
+                side=str(d.get("side", "right")),
+                source=source,
+                object_vertices=d.get("object_vertices"),
+                object_faces=d.get("object_faces"),
+                table=table,
+                hand_observed=d.get("hand_observed"),
+                object_observed=d.get("object_observed"),
+            )
+        except ClipError as error:
+            raise ClipError(str(path), error.message) from None
+        except (KeyError, TypeError, ValueError) as error:  # table fields missing or not numbers
+            raise ClipError(str(path), f"bad table fields: {error!r}") from None
 
 
-def slerp_rotations(r0: np.ndarray, r1: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Spherical interpolation between batches of rotation matrices (K,3,3) at weights w (K,)."""
-    from scipy.spatial.transform import Rotation
+def read_npz(clip_id: str, path: Path) -> dict[str, np.ndarray]:
+    """Every array of an .npz file, or ClipError naming the file and what is wrong with it.
 
-    q0 = Rotation.from_matrix(r0).as_quat()
-    q1 = Rotation.from_matrix(r1).as_quat()
-    dot = np.sum(q0 * q1, axis=-1)
-    q1 = np.where(dot[:, None] < 0, -q1, q1)
-    dot = np.abs(dot).clip(max=1.0)
-    theta = np.arccos(dot)
-    small = theta < 1e-6
-    sin = np.where(small, 1.0, np.sin(theta))
-    a = np.where(small, 1 - w, np.sin((1 - w) * theta) / sin)
-    b = np.where(small, w, np.sin(w * theta) / sin)
-    q = a[:, None] * q0 + b[:, None] * q1
-    return Rotation.from_quat(q / np.linalg.norm(q, axis=-1, keepdims=True)).as_matrix()
+    Checked as a zip archive first: numpy reads anything else as a pickle and says so, which only
+    misleads for a truncated download.
+    """
+    if not path.is_file():
+        raise ClipError(clip_id, f"cannot read {path}: no such file")
+    if path.stat().st_size == 0:
+        raise ClipError(clip_id, f"cannot read {path}: empty file")
+    if not zipfile.is_zipfile(path):
+        raise ClipError(clip_id, f"cannot read {path}: not an .npz (zip) archive; truncated or corrupt?")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {k: data[k] for k in data.files}
+    except Exception as error:  # a damaged member fails in zipfile, zlib or numpy, with many types
+        raise ClipError(
+            clip_id, f"cannot read {path}: corrupt archive ({type(error).__name__}: {error})"
+        ) from None

@@ -35,7 +35,7 @@ def test_save_load_round_trip(tmp_path):
 
 def test_load_rejects_other_files(tmp_path):
     np.savez(tmp_path / "other.npz", keypoints=np.zeros((3, 21, 3)))
-    with pytest.raises(ClipError, match="not a hop-clip/1 file"):
+    with pytest.raises(ClipError, match="not a clip file: schema None"):
         HandObjectClip.load(tmp_path / "other.npz")
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
     with pytest.raises(ClipError, match="cannot read"):
