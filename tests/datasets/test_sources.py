@@ -1,92 +1,121 @@
 """Dataset loaders, each on small fixture files written in that dataset's real layout."""
 
-import pickle
-
 import numpy as np
 import pytest
-import yaml
 from dataset_helpers import box_points, hand_trajectory, object_trajectory, random_transform
+from dataset_layouts import (
+    CORRUPTIONS,
+    DEXYCB_SEQUENCE,
+    T,
+    apply,
+    corrupt,
+    write_dexycb,
+    write_ho3d,
+)
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
-from scipy.spatial.transform import Rotation
 
 from lerobot_hop.datasets import ClipError, Table
 from lerobot_hop.datasets.sources import load_dexycb_sequence, load_ho3d_sequence, load_pipeline_npz
-from lerobot_hop.datasets.sources.ho3d import HO3D_TO_MANO
 from lerobot_hop.datasets.sources.pipeline_npz import fit_rigid
-
-T = 30
-
-
-def apply(transform, points):
-    return points @ transform[:3, :3].T + transform[:3, 3]
-
 
 # --- DexYCB -------------------------------------------------------------------------------------
 
 
-def write_dexycb(root, side="right", hidden=(3, 4), grasp_ind=1):
-    """One sequence, two cameras; ground truth in the AprilTag (table) frame."""
-    rng = np.random.default_rng(1)
-    serials = ["836212060125", "839512060362"]
-    tag = random_transform(rng)
-    cams = {s: random_transform(rng) for s in serials}
-    extrinsics = {s: m[:3].ravel().tolist() for s, m in cams.items()} | {"apriltag": tag[:3].ravel().tolist()}
-    (root / "calibration" / "extrinsics_20200702-afternoon").mkdir(parents=True)
-    (root / "calibration" / "extrinsics_20200702-afternoon" / "extrinsics.yml").write_text(
-        yaml.safe_dump({"extrinsics": extrinsics, "master": serials[0]})
-    )
-    seq = root / "20200709-subject-01" / "20200709_141754"
-    meta = {
-        "serials": serials,
-        "num_frames": T,
-        "extrinsics": "20200702-afternoon",
-        "ycb_ids": [4, 1, 9],
-        "ycb_grasp_ind": grasp_ind,
-        "mano_sides": [side],
-        "mano_calib": ["20200709-subject-01_right"],
-    }
-    seq.mkdir(parents=True)
-    (seq / "meta.yml").write_text(yaml.safe_dump(meta))
-    hand = hand_trajectory(T, start=(0.3, 0.2, 0.1))
-    obj = object_trajectory(T, start=(0.35, 0.25, 0.0))
-    for serial in serials:
-        cam_from_table = np.linalg.inv(cams[serial]) @ tag
-        (seq / serial).mkdir()
-        for f in range(T):
-            joint = apply(cam_from_table, hand[f])[None] if f not in hidden else -np.ones((1, 21, 3))
-            pose_y = np.stack([(cam_from_table @ obj[f])[:3]] * 3).astype(np.float32)
-            np.savez(
-                seq / serial / f"labels_{f:06d}.npz",
-                seg=np.zeros((4, 4), np.uint8),
-                pose_y=pose_y,
-                pose_m=np.zeros((1, 51), np.float32),
-                joint_3d=joint.astype(np.float32),
-                joint_2d=np.zeros((1, 21, 2), np.float32),
-            )
-    return hand, obj
-
-
 def test_dexycb_gives_table_frame_keypoints_and_grasped_object(tmp_path):
     hand, obj = write_dexycb(tmp_path, hidden=(3, 4))
-    clip = load_dexycb_sequence(
-        tmp_path, "20200709-subject-01/20200709_141754", serial="839512060362", table=None
-    )
-    seen = [f for f in range(T) if f not in (3, 4)]
-    np.testing.assert_allclose(clip.keypoints[seen], hand[seen], atol=1e-5)
-    np.testing.assert_allclose(
-        clip.keypoints[3:5], hand[3:5], atol=1e-5
-    )  # linear motion: interpolation is exact
+    clip = load_dexycb_sequence(tmp_path, DEXYCB_SEQUENCE, serial="839512060362", table=None)
+    np.testing.assert_allclose(clip.keypoints, hand, atol=1e-5)  # linear motion: frames 3-4 exact
     np.testing.assert_allclose(clip.object_pose, obj, atol=1e-5)
     assert clip.source.object_name == "002_master_chef_can"  # ycb_ids[ycb_grasp_ind] = 1
-    assert clip.fps == pytest.approx(30.0) and "2 frames without a hand" in clip.source.notes
+    assert clip.fps == pytest.approx(30.0)
+    np.testing.assert_array_equal(np.flatnonzero(~clip.hand_observed), [3, 4])
+    assert clip.object_observed.all() and "hand interpolated in frames 3-4 (2)" in clip.source.notes
+
+
+def test_dexycb_unobserved_frames_trimmed_at_the_ends_and_marked_in_between(tmp_path):
+    hand, obj = write_dexycb(tmp_path, hidden=(0, 1, 12, 13, 29), object_hidden=(2, 20))
+    clip = load_dexycb_sequence(tmp_path, DEXYCB_SEQUENCE, table=None)
+    assert clip.num_frames == 26 and clip.timestamps[0] == pytest.approx(3 / 30)  # frames 3..28 kept
+    np.testing.assert_array_equal(np.flatnonzero(~clip.hand_observed) + 3, [12, 13])
+    np.testing.assert_array_equal(np.flatnonzero(~clip.object_observed) + 3, [20])
+    np.testing.assert_allclose(clip.keypoints, hand[3:29], atol=1e-5)
+    np.testing.assert_allclose(clip.object_pose, obj[3:29], atol=1e-5)  # constant spin: slerp exact
+    for note in (
+        "frames 0-2 trimmed",
+        "frames 29-29 trimmed",
+        "hand interpolated in frames 12-13 (2)",
+        "object interpolated in frames 20 (1)",
+    ):
+        assert note in clip.source.notes
+    assert clip.interpolated_fraction == pytest.approx(3 / 26)
+
+
+def test_dexycb_tagged_yaml_read_without_running_anything(tmp_path):
+    hand, _ = write_dexycb(tmp_path / "tagged", tagged=True)
+    assert "!!python/tuple" in next((tmp_path / "tagged" / "calibration").rglob("*.yml")).read_text()
+    clip = load_dexycb_sequence(tmp_path / "tagged", DEXYCB_SEQUENCE, table=None)
+    np.testing.assert_allclose(clip.keypoints, hand, atol=1e-5)
+    extrinsics = next((tmp_path / "tagged" / "calibration").rglob("*.yml"))
+    extrinsics.write_text(f"!!python/object/apply:os.system ['touch {tmp_path / 'ran'}']\n")
+    with pytest.raises(ClipError, match=r"extrinsics\.yml: .*python/object/apply"):
+        load_dexycb_sequence(tmp_path / "tagged", DEXYCB_SEQUENCE)
+    assert not (tmp_path / "ran").exists()
+
+
+def test_dexycb_millimetres_rejected_by_the_loader(tmp_path):
+    write_dexycb(tmp_path, scale=1000.0)
+    with pytest.raises(ClipError, match=r"836212060125: hand span 192 m.*millimetres"):
+        load_dexycb_sequence(tmp_path, DEXYCB_SEQUENCE)
+
+
+@pytest.mark.parametrize("kind", CORRUPTIONS)
+def test_dexycb_damaged_label_file_named(tmp_path, kind):
+    write_dexycb(tmp_path)
+    corrupt(tmp_path / DEXYCB_SEQUENCE / "836212060125" / "labels_000007.npz", kind)
+    with pytest.raises(ClipError, match=r"labels_000007\.npz: (empty|not an \.npz)"):
+        load_dexycb_sequence(tmp_path, DEXYCB_SEQUENCE)
+
+
+@pytest.mark.parametrize(
+    ("damage", "message"),
+    [
+        (lambda seq, cal: (seq / "meta.yml").write_text("serials: [unclosed"), r"meta\.yml: .*flow sequence"),
+        (
+            lambda seq, cal: (seq / "meta.yml").write_text("num_frames: 3\n"),
+            r"meta\.yml: missing or bad field",
+        ),
+        (lambda seq, cal: (cal / "extrinsics.yml").write_text("extrinsics: {}\n"), "no extrinsics for"),
+        (
+            lambda seq, cal: np.savez(
+                seq / "836212060125" / "labels_000002.npz",
+                joint_3d=np.zeros((1, 20, 3)),
+                pose_y=np.zeros((3, 3, 4)),
+            ),
+            r"labels_000002\.npz: joint_3d has shape \(1, 20, 3\)",
+        ),
+        (
+            lambda seq, cal: np.savez(
+                seq / "836212060125" / "labels_000002.npz",
+                joint_3d=np.zeros((1, 21, 3)),
+                pose_y=np.ones((3, 3, 4)),
+            ),
+            r"labels_000002\.npz: pose_y\[1\] is not a rigid transform",
+        ),
+    ],
+)
+def test_dexycb_bad_metadata_and_shapes_named(tmp_path, damage, message):
+    write_dexycb(tmp_path)
+    damage(tmp_path / DEXYCB_SEQUENCE, tmp_path / "calibration" / "extrinsics_20200702-afternoon")
+    with pytest.raises(ClipError, match=message):
+        load_dexycb_sequence(tmp_path, DEXYCB_SEQUENCE)
 
 
 def test_dexycb_placed_on_the_table_keeps_geometry(tmp_path):
     write_dexycb(tmp_path)
-    raw = load_dexycb_sequence(tmp_path, "20200709-subject-01/20200709_141754", table=None)
-    placed = load_dexycb_sequence(tmp_path, "20200709-subject-01/20200709_141754", target_xy=(0.55, -0.1))
+    raw = load_dexycb_sequence(tmp_path, DEXYCB_SEQUENCE, table=None)
+    placed = load_dexycb_sequence(tmp_path, DEXYCB_SEQUENCE, target_xy=(0.55, -0.1))
     start = placed.object_points_world(0)
     assert start[:, 2].min() == pytest.approx(0.0) and start[:, :2].mean(axis=0) == pytest.approx(
         [0.55, -0.1]
@@ -101,15 +130,13 @@ def test_dexycb_uses_dataset_models_when_given(tmp_path):
     model = tmp_path / "models" / "002_master_chef_can"
     model.mkdir(parents=True)
     np.savetxt(model / "points.xyz", box_points(40))
-    clip = load_dexycb_sequence(
-        tmp_path, "20200709-subject-01/20200709_141754", models_dir=tmp_path / "models"
-    )
+    clip = load_dexycb_sequence(tmp_path, DEXYCB_SEQUENCE, models_dir=tmp_path / "models")
     np.testing.assert_allclose(clip.object_points, box_points(40))
 
 
 def test_dexycb_left_hand_rejected_unless_mirrored(tmp_path):
     write_dexycb(tmp_path, side="left")
-    clip = load_dexycb_sequence(tmp_path, "20200709-subject-01/20200709_141754")
+    clip = load_dexycb_sequence(tmp_path, DEXYCB_SEQUENCE)
     with pytest.raises(ClipError, match="left hand"):
         clip.prepare()
     assert clip.prepare(mirror_left=True).side == "right"
@@ -117,34 +144,11 @@ def test_dexycb_left_hand_rejected_unless_mirrored(tmp_path):
 
 def test_dexycb_without_any_hand(tmp_path):
     write_dexycb(tmp_path, hidden=range(T))
-    with pytest.raises(ClipError, match="shows the hand"):
-        load_dexycb_sequence(tmp_path, "20200709-subject-01/20200709_141754")
+    with pytest.raises(ClipError, match="no frame has both the hand and the object pose"):
+        load_dexycb_sequence(tmp_path, DEXYCB_SEQUENCE)
 
 
 # --- HO-3D --------------------------------------------------------------------------------------
-
-
-def write_ho3d(root, sequence="MC1", missing=(5,)):
-    """Per-frame meta pickles in HO-3D's OpenGL camera frame and MANO-native joint order."""
-    hand = hand_trajectory(T, start=(0.0, 0.05, 0.5))  # OpenCV camera frame, MANO order
-    obj = object_trajectory(T, start=(0.02, 0.08, 0.52))
-    flip = np.diag([1.0, -1.0, -1.0])
-    native = np.empty_like(hand)
-    native[:, HO3D_TO_MANO] = hand
-    meta_dir = root / "train" / sequence / "meta"
-    meta_dir.mkdir(parents=True)
-    for f in range(T):
-        pose_gl = np.diag([1.0, -1.0, -1.0, 1.0]) @ obj[f]
-        meta = {
-            "handJoints3D": None if f in missing else native[f] @ flip,
-            "objRot": Rotation.from_matrix(pose_gl[:3, :3]).as_rotvec()[:, None],
-            "objTrans": pose_gl[:3, 3],
-            "objName": "006_mustard_bottle",
-            "camMat": np.eye(3),
-        }
-        with (meta_dir / f"{f:04d}.pkl").open("wb") as fh:
-            pickle.dump(meta, fh)
-    return hand, obj
 
 
 def test_ho3d_flips_opengl_and_reorders_joints(tmp_path):

@@ -6,18 +6,25 @@ OpenCV) in MANO's native joint order (reordered here to MANO/OpenPose order), ``
 axis-angle and ``objTrans`` (3,) object -> camera in the same OpenGL frame, and ``objName``.
 The files carry no camera extrinsics: give ``world_from_camera`` (OpenCV camera -> z-up world), or
 the loader assumes an upright camera (``world_from_camera_up``) and places the scene on the table.
+Frames without ``handJoints3D`` (None, or only the root joint in the evaluation split) or without
+an object pose count as unobserved.
 """
 
 from __future__ import annotations
 
-import pickle
 from pathlib import Path
 
 import numpy as np
 
 from lerobot_hop.datasets.clip import ClipError, ClipSource, HandObjectClip, Table
-from lerobot_hop.datasets.interpolate import fill_gaps, fill_pose_gaps
-from lerobot_hop.datasets.sources._common import axis_angle_to_matrix, homogeneous, ycb_model_points
+from lerobot_hop.datasets.sources._common import (
+    axis_angle_to_matrix,
+    homogeneous,
+    observed_clip,
+    read_pickle,
+    rigid_transform,
+    ycb_model_points,
+)
 from lerobot_hop.datasets.sources.placement import (
     DEFAULT_TABLE,
     place_on_table,
@@ -31,15 +38,36 @@ HO3D_FPS = 30.0
 HO3D_LICENCE = "HO-3D (TU Graz), research use under the dataset's terms"
 
 
-def _frame_arrays(meta: dict) -> tuple[np.ndarray | None, np.ndarray | None, str | None]:
-    joints, rot, trans = meta.get("handJoints3D"), meta.get("objRot"), meta.get("objTrans")
-    joints = None if joints is None else np.asarray(joints, dtype=np.float64)
+def _array(clip_id: str, path: Path, meta: dict, key: str) -> np.ndarray | None:
+    value = meta.get(key)
+    if value is None:
+        return None
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ClipError(clip_id, f"{path}: {key} is not numeric") from None
+    return array if np.all(np.isfinite(array)) else None
+
+
+def _frame_arrays(clip_id: str, path: Path) -> tuple[np.ndarray | None, np.ndarray | None, str | None]:
+    """(joints (21, 3) or None, object pose (4, 4) or None, object name) of one meta file, in
+    HO-3D's OpenGL camera frame and joint order."""
+    meta = read_pickle(clip_id, path)
+    joints = _array(clip_id, path, meta, "handJoints3D")
     if joints is not None and joints.shape != (21, 3):
-        joints = None  # evaluation-split frames carry only the root joint
+        if joints.size != 3:  # evaluation-split frames carry only the root joint
+            raise ClipError(clip_id, f"{path}: handJoints3D has shape {joints.shape}, expected (21, 3)")
+        joints = None
+    rot, trans = _array(clip_id, path, meta, "objRot"), _array(clip_id, path, meta, "objTrans")
     pose = None
     if rot is not None and trans is not None:
-        pose = homogeneous(axis_angle_to_matrix(rot)[0], np.asarray(trans, dtype=np.float64).reshape(3))
-    return joints, pose, meta.get("objName")
+        if rot.size != 3 or trans.size != 3:
+            raise ClipError(
+                clip_id, f"{path}: objRot {rot.shape} and objTrans {trans.shape} must hold 3 values each"
+            )
+        pose = homogeneous(axis_angle_to_matrix(rot)[0], trans.reshape(3))
+    name = meta.get("objName")
+    return joints, pose, None if name is None else str(name)
 
 
 def load_ho3d_sequence(
@@ -59,50 +87,51 @@ def load_ho3d_sequence(
     is below the table top (HO-3D objects are often in the air from the first frame).
     """
     clip_id = f"ho3d/{sequence}"
-    files = sorted((Path(root) / split / sequence / "meta").glob("*.pkl"))
+    meta_dir = Path(root) / split / sequence / "meta"
+    files = sorted(meta_dir.glob("*.pkl"))
     if not files:
-        raise ClipError(clip_id, f"no meta/*.pkl under {Path(root) / split / sequence}")
+        raise ClipError(clip_id, f"no meta/*.pkl under {meta_dir.parent}")
+    world = (
+        world_from_camera_up()
+        if world_from_camera is None
+        else rigid_transform(clip_id, "world_from_camera", world_from_camera)
+    )
     n = len(files)
     joints, poses = np.zeros((n, 21, 3)), np.tile(np.eye(4), (n, 1, 1))
     hand_seen, object_seen = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
     names: set[str] = set()
     for i, path in enumerate(files):
-        try:
-            with path.open("rb") as f:
-                meta = pickle.load(f, encoding="latin1")
-            j, pose, name = _frame_arrays(meta)
-        except (OSError, pickle.UnpicklingError, EOFError, AttributeError, TypeError, ValueError) as error:
-            raise ClipError(clip_id, f"cannot read {path.name}: {error!r}") from None
-        if j is not None and np.all(np.isfinite(j)):
+        j, pose, name = _frame_arrays(clip_id, path)
+        if j is not None:
             hand_seen[i], joints[i] = True, j[HO3D_TO_MANO] @ OPENGL_TO_OPENCV[:3, :3]
-        if pose is not None and np.all(np.isfinite(pose)):
+        if pose is not None:
             object_seen[i], poses[i] = True, OPENGL_TO_OPENCV @ pose
         if name:
-            names.add(str(name))
-    if not hand_seen.any() or not object_seen.any():
-        raise ClipError(clip_id, "no frame has both 21 hand joints and an object pose")
+            names.add(name)
     if len(names) != 1:
-        raise ClipError(clip_id, f"expected one object name in the sequence, got {sorted(names)}")
+        raise ClipError(clip_id, f"{meta_dir}: expected one objName in the sequence, got {sorted(names)}")
     name = names.pop()
     points, obj_licence, note = ycb_model_points(clip_id, name, Path(models_dir) if models_dir else None)
-    camera_clip = HandObjectClip(
-        keypoints=fill_gaps(joints, hand_seen),
-        timestamps=np.arange(n) / fps,
-        object_points=points,
-        object_pose=fill_pose_gaps(poses, object_seen),
-        side="right",
-        source=ClipSource(
+    camera_clip = observed_clip(
+        clip_id,
+        str(meta_dir),
+        joints,
+        hand_seen,
+        poses,
+        object_seen,
+        np.arange(n) / fps,
+        points,
+        ClipSource(
             dataset="ho3d",
             sequence_id=f"{split}/{sequence}",
             object_name=name,
             licence=f"{HO3D_LICENCE}; {obj_licence}",
-            notes="; ".join(
-                x for x in (note, "" if world_from_camera is not None else "up assumed from camera") if x
-            ),
+            notes=note,
+        ).noted(
+            "camera pose: world_from_camera given"
+            if world_from_camera is not None
+            else "camera pose: up assumed from camera (no world_from_camera)"
         ),
-    )
-    world = (
-        world_from_camera_up() if world_from_camera is None else np.asarray(world_from_camera, dtype=float)
     )
     clip = transform_clip(camera_clip, world)
     return clip if table is None else place_on_table(clip, table, target_xy, rest="lowest")

@@ -7,7 +7,9 @@ required  keypoints      (T, 21, 3) hand keypoints, OpenPose/MANO order, metres 
           object_points  (N, 3) object surface points in the object frame, with object_pose
                          (T, 4, 4) frame-from-object; or (T, N, 3) the same N points per frame
                          (point i is the same surface point in every frame): poses are fitted
-optional  valid          (T,) bool, False where the pipeline found no hand (interpolated)
+optional  valid          (T,) bool, False where the pipeline found no hand
+          object_valid   (T,) bool, False where it found no object
+                         (unobserved frames are trimmed at the ends, interpolated and marked between)
           frame          "camera" (OpenCV: x right, y down, z forward; default) or "world" (z up)
           camera_to_world (4, 4) for frame="camera"; without it the camera is assumed upright
           units          "m" (default) or "mm"
@@ -22,9 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_hop.datasets.clip import ClipError, ClipSource, HandObjectClip, Table
-from lerobot_hop.datasets.interpolate import fill_gaps
-from lerobot_hop.datasets.sources._common import homogeneous
+from lerobot_hop.datasets.clip import ClipError, ClipSource, HandObjectClip, Table, read_npz
+from lerobot_hop.datasets.sources._common import homogeneous, observed_clip, rigid_transform
 from lerobot_hop.datasets.sources.ho3d import HO3D_TO_MANO
 from lerobot_hop.datasets.sources.placement import (
     DEFAULT_TABLE,
@@ -63,20 +64,25 @@ def _numeric(data, key: str, clip_id: str) -> np.ndarray:
     return value
 
 
+def _mask(data, key: str, t: int, clip_id: str) -> np.ndarray:
+    if key not in data:
+        return np.ones(t, dtype=bool)
+    mask = _numeric(data, key, clip_id) != 0
+    if mask.shape != (t,):
+        raise ClipError(clip_id, f"{key} must have shape ({t},), got {mask.shape}")
+    return mask
+
+
 def load_pipeline_npz(
     path: str | Path, table: Table | None = DEFAULT_TABLE, target_xy: tuple[float, float] | None = None
 ) -> HandObjectClip:
     """A clip from a ``hop-pipeline/1`` file; camera-frame results are made z-up and put on the table."""
     path = Path(path)
     clip_id = f"npz/{path.stem}"
-    try:
-        with np.load(path, allow_pickle=False) as f:
-            data = {k: f[k] for k in f.files}
-    except (OSError, ValueError, EOFError) as error:
-        raise ClipError(clip_id, f"cannot read {path}: {error}") from None
+    data = read_npz(clip_id, path)
     for key in ("keypoints", "object_points"):
         if key not in data:
-            raise ClipError(clip_id, f"missing required array {key!r}")
+            raise ClipError(clip_id, f"{path}: missing required array {key!r}")
     keypoints = _numeric(data, "keypoints", clip_id)  # may hold NaN where `valid` is False
     points = _numeric(data, "object_points", clip_id)
     if keypoints.ndim != 3 or keypoints.shape[1:] != (21, 3):
@@ -98,19 +104,19 @@ def load_pipeline_npz(
         timestamps = np.arange(t) / float(data["fps"])
     else:
         raise ClipError(clip_id, "needs timestamps (T,) or a positive scalar fps")
-    if "valid" in data:
-        valid = _numeric(data, "valid", clip_id) != 0
-        if valid.shape != (t,) or not valid.any():
-            raise ClipError(clip_id, "valid must be (T,) with at least one True")
-        keypoints = fill_gaps(keypoints, valid)
+    if timestamps.shape != (t,):
+        raise ClipError(clip_id, f"timestamps must have shape ({t},), got {timestamps.shape}")
+    hand_seen, object_seen = _mask(data, "valid", t, clip_id), _mask(data, "object_valid", t, clip_id)
     if points.ndim == 3:
         if points.shape[0] != t or points.shape[2] != 3:
             raise ClipError(clip_id, f"per-frame object_points must be (T, N, 3), got {points.shape}")
         points = points * scale
-        if not np.all(np.isfinite(points)):
-            raise ClipError(clip_id, "object_points has NaN or inf values")
-        reference = points[0] - points[0].mean(axis=0)
-        pose = fit_rigid(reference, points)
+        if not np.all(np.isfinite(points[object_seen])) or not object_seen.any():
+            raise ClipError(clip_id, "object_points has NaN or inf values in observed frames")
+        first = points[np.argmax(object_seen)]
+        reference = first - first.mean(axis=0)
+        pose = np.tile(np.eye(4), (t, 1, 1))
+        pose[object_seen] = fit_rigid(reference, points[object_seen])
         points = reference
     elif "object_pose" in data:
         pose = _numeric(data, "object_pose", clip_id)
@@ -120,18 +126,22 @@ def load_pipeline_npz(
         pose[:, :3, 3] *= scale
     else:
         raise ClipError(clip_id, "object_points (N, 3) needs object_pose (T, 4, 4); or give (T, N, 3) points")
-    clip = HandObjectClip(
-        keypoints=keypoints,
-        timestamps=timestamps,
-        object_points=points,
-        object_pose=pose,
-        side=_text(data, "side", "right"),
-        source=ClipSource(
+    clip = observed_clip(
+        clip_id,
+        str(path),
+        keypoints,
+        hand_seen,
+        pose,
+        object_seen,
+        timestamps,
+        points,
+        ClipSource(
             dataset=_text(data, "dataset", "pipeline"),
             sequence_id=_text(data, "sequence_id", path.stem),
             object_name=_text(data, "object_name", "unknown"),
             licence=_text(data, "licence", "unknown (user-provided video)"),
         ),
+        side=_text(data, "side", "right"),
     )
     frame = _text(data, "frame", "camera")
     if frame == "world":
@@ -139,9 +149,9 @@ def load_pipeline_npz(
     if frame != "camera":
         raise ClipError(clip_id, f"frame must be 'camera' or 'world', got {frame!r}")
     world = (
-        _numeric(data, "camera_to_world", clip_id) if "camera_to_world" in data else world_from_camera_up()
+        rigid_transform(clip_id, "camera_to_world", _numeric(data, "camera_to_world", clip_id))
+        if "camera_to_world" in data
+        else world_from_camera_up()
     )
-    if world.shape != (4, 4):
-        raise ClipError(clip_id, f"camera_to_world must be 4x4, got {world.shape}")
     clip = transform_clip(clip, world)
     return clip if table is None else place_on_table(clip, table, target_xy, rest="lowest")
