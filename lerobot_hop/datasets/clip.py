@@ -165,18 +165,19 @@ class HandObjectClip:
     def _mask(self, name: str, value: object, t: int) -> np.ndarray:
         if value is None:
             return np.ones(t, dtype=bool)
-        raw = np.asarray(value)
-        mask = self._array(name, raw.astype(np.int8) if raw.dtype == bool else raw, (t,))
+        mask = self._array(name, value, (t,), kinds="biuf")
         if np.any((mask != 0) & (mask != 1)):
             raise ClipError(self.clip_id, f"{name} must hold booleans")
         return mask.astype(bool)
 
-    def _array(self, name: str, value: object, shape: tuple[int | None, ...]) -> np.ndarray:
+    def _array(
+        self, name: str, value: object, shape: tuple[int | None, ...], kinds: str = "iuf"
+    ) -> np.ndarray:
         try:
             raw = np.asarray(value)
         except (TypeError, ValueError) as error:
             raise ClipError(self.clip_id, f"{name} is not an array: {error}") from None
-        if raw.dtype.kind not in "iuf":
+        if raw.dtype.kind not in kinds:
             raise ClipError(self.clip_id, f"{name} must be numeric, got dtype {raw.dtype}")
         expected = (
             "(" + ", ".join("*" if s is None else str(s) for s in shape) + ("," * (len(shape) == 1)) + ")"
@@ -263,8 +264,7 @@ class HandObjectClip:
 
         ``max_gap_s``: the longest unobserved stretch accepted as interpolated (None: any).
         """
-        span = np.linalg.norm(self.keypoints - self.keypoints[:, :1], axis=-1).max(axis=1)
-        median_span = float(np.median(span))
+        median_span = hand_span(self.keypoints)
         if median_span > MAX_HAND_SPAN:
             hint = " (keypoints look like millimetres: divide by 1000)" if median_span > 30 else ""
             raise ClipError(self.clip_id, f"hand span {median_span:.3g} m exceeds {MAX_HAND_SPAN} m{hint}")
@@ -488,16 +488,26 @@ class HandObjectClip:
             raise ClipError(str(path), f"bad table fields: {error!r}") from None
 
 
+def hand_span(keypoints: np.ndarray) -> float:
+    """Median over frames of the farthest keypoint's distance from the wrist, in the input's units."""
+    return float(np.median(np.linalg.norm(keypoints - keypoints[:, :1], axis=-1).max(axis=1)))
+
+
+def require_file(clip_id: str, path: Path) -> None:
+    """ClipError unless ``path`` is a non-empty file."""
+    if not path.is_file():
+        raise ClipError(clip_id, f"cannot read {path}: no such file")
+    if path.stat().st_size == 0:
+        raise ClipError(clip_id, f"cannot read {path}: empty file")
+
+
 def read_npz(clip_id: str, path: Path) -> dict[str, np.ndarray]:
     """Every array of an .npz file, or ClipError naming the file and what is wrong with it.
 
     Checked as a zip archive first: numpy reads anything else as a pickle and says so, which only
     misleads for a truncated download.
     """
-    if not path.is_file():
-        raise ClipError(clip_id, f"cannot read {path}: no such file")
-    if path.stat().st_size == 0:
-        raise ClipError(clip_id, f"cannot read {path}: empty file")
+    require_file(clip_id, path)
     if not zipfile.is_zipfile(path):
         raise ClipError(clip_id, f"cannot read {path}: not an .npz (zip) archive; truncated or corrupt?")
     try:

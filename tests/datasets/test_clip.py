@@ -134,3 +134,74 @@ def test_left_hand_mirrored_when_asked():
 def test_construction_rejects_malformed_arrays(overrides, message):
     with pytest.raises(ClipError, match=message):
         make_clip(**overrides)
+
+
+def hidden(t: int, frames) -> np.ndarray:
+    mask = np.ones(t, dtype=bool)
+    mask[list(frames)] = False
+    return mask
+
+
+def test_observation_masks_saved_and_old_files_load_as_observed(tmp_path):
+    clip = make_clip(hand_observed=hidden(45, [3, 4]), object_observed=hidden(45, [9]))
+    loaded = HandObjectClip.load(clip.save(tmp_path / "clip.npz"))
+    np.testing.assert_array_equal(np.flatnonzero(~loaded.hand_observed), [3, 4])
+    np.testing.assert_array_equal(np.flatnonzero(~loaded.object_observed), [9])
+    data = dict(np.load(tmp_path / "clip.npz"))
+    old = {k: v for k, v in data.items() if not k.endswith("_observed")} | {"schema": np.array("hop-clip/1")}
+    np.savez(tmp_path / "old.npz", **old)
+    v1 = HandObjectClip.load(tmp_path / "old.npz")
+    assert v1.hand_observed.all() and v1.object_observed.all() and v1.num_frames == 45
+
+
+def test_resampling_marks_every_frame_that_mixes_an_interpolated_one():
+    clip = make_clip(hand_observed=hidden(45, [10]), object_observed=hidden(45, [30, 31]))
+    out = clip.prepare()  # 30 -> 20 Hz: new frame k lies at source frame 1.5 k
+    np.testing.assert_array_equal(np.flatnonzero(~out.hand_observed), [7])  # 10.5; frame 6 is 9.0
+    np.testing.assert_array_equal(np.flatnonzero(~out.object_observed), [20, 21])  # 30.0 and 31.5
+    assert out.interpolated_fraction == pytest.approx(3 / 30)
+
+
+@pytest.mark.parametrize(
+    ("fps", "missing", "ok"), [(30.0, 6, True), (30.0, 7, False), (20.0, 4, True), (20.0, 5, False)]
+)
+def test_gap_limit_in_seconds(fps, missing, ok):
+    t = int(2 * fps)
+    clip = make_clip(t=t, fps=fps, hand_observed=hidden(t, range(10, 10 + missing)))
+    if ok:
+        assert clip.prepare().num_frames == 40
+    else:
+        with pytest.raises(ClipError, match=rf"hand unobserved for .* at frames 10-{9 + missing} "):
+            clip.prepare()
+
+
+def test_long_gap_rejected_with_its_place_or_split_out():
+    clip = make_clip(t=90, object_observed=hidden(90, range(40, 50)))  # 11/30 s from frame 39 to 50
+    with pytest.raises(ClipError, match=r"object unobserved for 0.37 s at frames 40-49 \(t = 1.33-1.63 s\)"):
+        clip.validate()
+    first, second = clip.split_at_gaps()
+    assert (first.num_frames, second.num_frames) == (40, 40)
+    assert second.timestamps[0] == pytest.approx(50 / 30) and second.object_observed.all()
+    assert (first.clip_id, second.clip_id) == ("test/seq-1/part1", "test/seq-1/part2")
+    assert "part 2 of 2: frames 50-89 (t = 1.67-2.97 s)" in second.source.notes
+    np.testing.assert_array_equal(second.keypoints, clip.keypoints[50:])
+    whole = make_clip(hand_observed=hidden(45, range(10, 16)))  # 0.23 s: short enough
+    assert whole.split_at_gaps() == [whole]
+
+
+def test_split_trims_parts_to_fully_observed_ends():
+    clip = make_clip(
+        t=90, hand_observed=hidden(90, range(40, 50)), object_observed=hidden(90, [38, 39, 50, 70])
+    )
+    first, second = clip.split_at_gaps()
+    assert first.timestamps[-1] == pytest.approx(37 / 30) and second.timestamps[0] == pytest.approx(51 / 30)
+    np.testing.assert_array_equal(np.flatnonzero(~second.object_observed), [70 - 51])
+
+
+@pytest.mark.parametrize(
+    ("mask", "message"),
+    [(np.ones(44, bool), r"shape \(45,\)"), (np.full(45, 0.5), "booleans"), ("yes", "numeric")],
+)
+def test_malformed_masks_rejected(mask, message):
+    with pytest.raises(ClipError, match=message):
+        make_clip(hand_observed=mask)

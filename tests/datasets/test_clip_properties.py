@@ -51,6 +51,8 @@ def maybe_broken_clip(draw):
             WEIRD, hnp.arrays(np.float64, st.sampled_from([(t, 4, 4), (t, 3, 4)]), elements=FLOATS)
         ),
         "side": st.one_of(st.sampled_from(["right", "left", "RIGHT", ""]), st.integers()),
+        "hand_observed": st.one_of(WEIRD, hnp.arrays(np.bool_, st.sampled_from([(t,), (t + 1,)]))),
+        "object_observed": st.one_of(WEIRD, hnp.arrays(np.bool_, st.sampled_from([(t,), (t, 1)]))),
     }
     for key in draw(st.sets(st.sampled_from(sorted(breakers)), max_size=3)):
         good[key] = draw(breakers[key])
@@ -67,4 +69,6 @@ def test_every_input_is_accepted_or_rejected_with_clip_error(fields, mirror):
         assert error.clip_id == "fuzz/case" and error.message
         return
     assert out.side == "right" and out.num_frames >= 16
+    assert out.hand_observed.shape == out.object_observed.shape == (out.num_frames,)
+    assert all(gap.seconds <= 0.25 + 2 / 20 + 1e-9 for gap in out.gaps())  # judged before resampling
     assert np.all(np.isfinite(out.keypoints)) and np.all(np.diff(out.timestamps) > 0)

@@ -1,5 +1,7 @@
 """Dataset loaders, each on small fixture files written in that dataset's real layout."""
 
+import pickle
+
 import numpy as np
 import pytest
 from dataset_helpers import box_points, hand_trajectory, object_trajectory, random_transform
@@ -11,6 +13,7 @@ from dataset_layouts import (
     corrupt,
     write_dexycb,
     write_ho3d,
+    write_pipeline_npz,
 )
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -157,7 +160,45 @@ def test_ho3d_flips_opengl_and_reorders_joints(tmp_path):
     clip = load_ho3d_sequence(tmp_path, "MC1", world_from_camera=world, table=None)
     np.testing.assert_allclose(clip.keypoints, apply(world, hand), atol=1e-9)  # frame 5 interpolated exactly
     np.testing.assert_allclose(clip.object_pose, world @ obj, atol=1e-9)
-    assert clip.source.object_name == "006_mustard_bottle"
+    assert clip.source.object_name == "006_mustard_bottle" and "world_from_camera given" in clip.source.notes
+    np.testing.assert_array_equal(np.flatnonzero(~clip.hand_observed), [5])
+
+
+def test_ho3d_unobserved_frames_trimmed_at_the_ends_and_marked_in_between(tmp_path):
+    hand, obj = write_ho3d(tmp_path, missing=(0, 14, 15, 16, 29), object_missing=(1, 22))
+    clip = load_ho3d_sequence(tmp_path, "MC1", world_from_camera=np.eye(4), table=None)
+    assert clip.num_frames == 27 and clip.timestamps[0] == pytest.approx(2 / 30)  # frames 2..28
+    np.testing.assert_array_equal(np.flatnonzero(~clip.hand_observed) + 2, [14, 15, 16])
+    np.testing.assert_array_equal(np.flatnonzero(~clip.object_observed) + 2, [22])
+    np.testing.assert_allclose(clip.keypoints, hand[2:29], atol=1e-9)
+    np.testing.assert_allclose(clip.object_pose, obj[2:29], atol=1e-9)
+    assert "frames 0-1 trimmed" in clip.source.notes and "frames 29-29 trimmed" in clip.source.notes
+    assert "hand interpolated in frames 14-16 (3)" in clip.source.notes
+    assert clip.gaps()[0].seconds == pytest.approx(4 / 30)  # frame 13 to frame 17
+
+
+def test_ho3d_millimetres_rejected_by_the_loader(tmp_path):
+    write_ho3d(tmp_path, scale=1000.0)
+    with pytest.raises(ClipError, match=r"MC1/meta: hand span 192 m, over 0.3 m: keypoints in millimetres"):
+        load_ho3d_sequence(tmp_path, "MC1")
+
+
+@pytest.mark.parametrize("kind", CORRUPTIONS)
+def test_ho3d_damaged_meta_file_named(tmp_path, kind):
+    write_ho3d(tmp_path)
+    corrupt(tmp_path / "train" / "MC1" / "meta" / "0007.pkl", kind)
+    with pytest.raises(ClipError, match=r"0007\.pkl: (empty file|corrupt or truncated pickle)"):
+        load_ho3d_sequence(tmp_path, "MC1")
+
+
+def test_ho3d_wrong_shapes_and_camera_pose_rejected(tmp_path):
+    write_ho3d(tmp_path)
+    with pytest.raises(ClipError, match="world_from_camera is not a rigid transform"):
+        load_ho3d_sequence(tmp_path, "MC1", world_from_camera=np.diag([1.0, 1.0, 2.0, 1.0]))
+    path = tmp_path / "train" / "MC1" / "meta" / "0003.pkl"
+    path.write_bytes(pickle.dumps({"handJoints3D": np.zeros((20, 3)), "objName": "006_mustard_bottle"}))
+    with pytest.raises(ClipError, match=r"0003\.pkl: handJoints3D has shape \(20, 3\)"):
+        load_ho3d_sequence(tmp_path, "MC1")
 
 
 def test_ho3d_upright_camera_estimate_puts_scene_on_table(tmp_path):
@@ -185,24 +226,49 @@ def test_pipeline_npz_fits_object_poses_from_per_frame_points(tmp_path):
     obj = object_trajectory(T, start=(0.02, 0.08, 0.52))
     points = box_points(60)
     per_frame = np.stack([apply(p, points) for p in obj])
-    valid = np.ones(T, dtype=bool)
-    valid[[2, 7, 8]] = False
-    hand_mm = hand * 1000
+    valid, object_valid = np.ones(T, dtype=bool), np.ones(T, dtype=bool)
+    valid[[0, 7, 8]] = False
+    object_valid[[12, 29]] = False
+    hand_mm, points_mm = hand * 1000, per_frame * 1000
     hand_mm[~valid] = 0.0  # what a pipeline writes where it found no hand
+    points_mm[~object_valid] = np.nan
     np.savez(
         tmp_path / "video.npz",
         keypoints=hand_mm,
         fps=30.0,
-        object_points=per_frame * 1000,
+        object_points=points_mm,
         units="mm",
         valid=valid,
+        object_valid=object_valid,
         frame="world",
         object_name="mug",
     )
     clip = load_pipeline_npz(tmp_path / "video.npz", table=None)
-    np.testing.assert_allclose(clip.keypoints, hand, atol=1e-9)
-    np.testing.assert_allclose(clip.object_points_world(), per_frame, atol=1e-9)
+    np.testing.assert_allclose(clip.keypoints, hand[1:29], atol=1e-9)  # frames 0 and 29 trimmed
+    seen = clip.object_observed
+    np.testing.assert_allclose(clip.object_points_world()[seen], per_frame[1:29][seen], atol=1e-9)
+    # frame 12 interpolated about the points' centroid, which moves on a (slightly) curved path
+    np.testing.assert_allclose(clip.object_points_world()[~seen], per_frame[1:29][~seen], atol=1e-5)
+    np.testing.assert_array_equal(np.flatnonzero(~clip.hand_observed) + 1, [7, 8])
+    np.testing.assert_array_equal(np.flatnonzero(~clip.object_observed) + 1, [12])
     assert clip.source.object_name == "mug" and clip.fps == pytest.approx(30.0)
+
+
+@pytest.mark.parametrize("kind", CORRUPTIONS)
+def test_pipeline_npz_damaged_file_named(tmp_path, kind):
+    write_pipeline_npz(tmp_path / "video.npz")
+    corrupt(tmp_path / "video.npz", kind)
+    with pytest.raises(ClipError, match=r"video\.npz: (empty file|not an \.npz)"):
+        load_pipeline_npz(tmp_path / "video.npz")
+
+
+def test_pipeline_npz_millimetres_labelled_as_metres_rejected(tmp_path):
+    write_pipeline_npz(tmp_path / "mm.npz", units="mm")
+    assert load_pipeline_npz(tmp_path / "mm.npz").validate()
+    data = dict(np.load(tmp_path / "mm.npz"))
+    np.savez(tmp_path / "mm.npz", **(data | {"units": "m"}))
+    with pytest.raises(ClipError, match=r"mm\.npz: hand span 192 m.*millimetres"):
+        load_pipeline_npz(tmp_path / "mm.npz")
 
 
 def test_pipeline_npz_with_object_pose_and_camera(tmp_path):
