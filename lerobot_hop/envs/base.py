@@ -26,10 +26,10 @@ from lerobot_hop.robot import (
     SceneConfig,
     actuator_indices,
     control_substeps,
-    home_qpos,
     joint_dof_indices,
     joint_limits,
     joint_qpos_indices,
+    ready_qpos,
     robot_geom_ids,
     scene_spec,
     site_name,
@@ -50,7 +50,7 @@ class TaskConfig:
     render_size: tuple[int, int] = (256, 256)  # (height, width) of render() RGB frames
     depth_size: int = 128
     success_hold_steps: int = 1
-    init_joint_noise: float = 0.02  # rad, uniform, added to the home pose at reset
+    init_joint_noise: float = 0.02  # rad, uniform, added to the ready pose (palm down) at reset
     settle_steps: int = 40  # physics steps with the robot holding still, so objects rest at reset
 
 
@@ -160,7 +160,7 @@ class HopTaskEnv(gym.Env, abc.ABC):
         self._activate(self._select_variant(rng))
         mujoco.mj_resetData(self.model, self.data)
         noise = self.config.init_joint_noise
-        q0 = home_qpos() + rng.uniform(-noise, noise, NUM_JOINTS)
+        q0 = ready_qpos() + rng.uniform(-noise, noise, NUM_JOINTS)
         limits = joint_limits()
         q0 = np.clip(q0, limits[:, 0], limits[:, 1])
         self.data.qpos[self._qpos_idx] = q0

@@ -13,13 +13,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from lerobot_hop.envs.base import HopTaskEnv
 from lerobot_hop.envs.grasp_lift import GraspLiftEnv
 from lerobot_hop.envs.ik import ArmIK
 from lerobot_hop.envs.lift_throw import LiftThrowEnv
 from lerobot_hop.envs.open_cabinet import OpenCabinetEnv
-from lerobot_hop.robot import home_qpos
+from lerobot_hop.robot import ready_qpos
 
 # Hand postures (16 joints: ff, mf, rf, th x 4). Grasp postures oppose the thumb under the palm.
 HAND_OPEN = np.array([0.0, 0.3, 0.2, 0.2] * 3 + [1.396, 0.9, 0.3, 0.3])
@@ -52,11 +53,18 @@ def palm_down_rotation(forward: np.ndarray) -> np.ndarray:
     return np.stack([x_axis, np.cross(z_axis, x_axis), z_axis], axis=1)
 
 
+def footprint_is_round(vertices: np.ndarray, tolerance: float = 0.1) -> bool:
+    """Whether the horizontal footprint is about as wide in every direction (cans, bowls; not boxes)."""
+    angles = np.linspace(0.0, np.pi, 16, endpoint=False)
+    widths = np.ptp(vertices[:, :2] @ np.stack([np.cos(angles), np.sin(angles)]), axis=0)
+    return bool(widths.max() / widths.min() < 1 + tolerance)
+
+
 class ScriptedExpert(abc.ABC):
     """Tracks a list of segments with IK; holds the last waypoint once the plan is exhausted."""
 
     def __init__(self):
-        self.ik = ArmIK(rest=home_qpos())
+        self.ik = ArmIK(rest=ready_qpos())
 
     @abc.abstractmethod
     def plan(self, env: HopTaskEnv) -> tuple[np.ndarray, list[Segment]]:
@@ -67,8 +75,9 @@ class ScriptedExpert(abc.ABC):
         self.command = env.joint_positions()
         pose = self.ik.pose(self.command)
         self.position, self.hand = pose[:3, 3].copy(), self.command[7:].copy()
+        self.palm_rotation = pose[:3, :3].copy()  # commanded now; turns toward self.rotation per segment
         self.index, self.step_in_segment = 0, 0
-        self._start: tuple[np.ndarray, np.ndarray] = (self.position, self.hand)
+        self._start = (self.position, self.hand, self.palm_rotation)
         self._goal: tuple[np.ndarray, np.ndarray] | None = None
 
     def replan_needed(self, env: HopTaskEnv, finished: int) -> bool:
@@ -80,18 +89,24 @@ class ScriptedExpert(abc.ABC):
             segment = self.segments[self.index]
             if self._goal is None:
                 target = segment.position(env) if callable(segment.position) else segment.position
-                self._start, self._goal = (self.position, self.hand), (np.asarray(target), segment.hand)
+                self._start = (self.position, self.hand, self.palm_rotation)
+                self._goal = (np.asarray(target), segment.hand)
             self.step_in_segment += 1
             alpha = self.step_in_segment / segment.steps
             self.position = self._start[0] + alpha * (self._goal[0] - self._start[0])
             self.hand = self._start[1] + alpha * (self._goal[1] - self._start[1])
+            # slerp the palm too: a rotation commanded at once jumps the wrist joints by radians in
+            # one control step, which no policy can tell from the observation that precedes it
+            start_rotation = self._start[2]
+            turn = pin.log3(start_rotation.T @ self.rotation)
+            self.palm_rotation = start_rotation @ pin.exp3(alpha * turn)
             if self.step_in_segment >= segment.steps:
                 self.index, self.step_in_segment, self._goal = self.index + 1, 0, None
                 if self.replan_needed(env, self.index - 1):
                     self.rotation, self.segments = self.plan(env)
                     self.index = 0
         target = np.eye(4)
-        target[:3, :3], target[:3, 3] = self.rotation, self.position
+        target[:3, :3], target[:3, 3] = self.palm_rotation, self.position
         self.command = self.ik.solve(self.command, target, iterations=10)
         self.command[7:] = self.hand
         return self.command.astype(np.float32)
@@ -117,12 +132,17 @@ class GraspLiftExpert(ScriptedExpert):
         origin, rotation = env.object_pose()
         hull = env.geometry.hull_vertices @ rotation.T + origin  # exact extents, unlike 100 points
         radial = centre[:2] / np.linalg.norm(centre[:2])
-        # squeeze across a footprint principal axis (box faces), whichever is closest to radial
-        axes = [
-            rotation[:2, :2] @ a[:2] for a in (env.geometry.model.minor_axis, env.geometry.model.major_axis)
-        ]
-        candidates = [a / np.linalg.norm(a) for a in axes] + [-a / np.linalg.norm(a) for a in axes]
-        forward = np.array([*max(candidates, key=lambda a: float(a @ radial)), 0.0])
+        if footprint_is_round(env.geometry.hull_vertices):
+            # a cylinder's yaw is invisible in its point cloud: grasp it radially, whatever the yaw
+            forward = np.array([*radial, 0.0])
+        else:
+            # squeeze across a footprint principal axis (box faces), whichever is closest to radial
+            axes = [
+                rotation[:2, :2] @ a[:2]
+                for a in (env.geometry.model.minor_axis, env.geometry.model.major_axis)
+            ]
+            candidates = [a / np.linalg.norm(a) for a in axes] + [-a / np.linalg.norm(a) for a in axes]
+            forward = np.array([*max(candidates, key=lambda a: float(a @ radial)), 0.0])
         along = (hull - centre) @ forward
         rim = float(np.ptp(along)) / 2 > self.max_squeeze_half_width
         if rim:

@@ -74,6 +74,12 @@ def home_qpos() -> np.ndarray:
     return model.key("home").qpos[joint_qpos_indices(model)].copy()
 
 
+def ready_qpos() -> np.ndarray:
+    """The 'ready' keyframe the tasks start from: palm down over the table, fingers forward."""
+    model = _compiled_robot()
+    return model.key("ready").qpos[joint_qpos_indices(model)].copy()
+
+
 def joint_qpos_indices(model: mujoco.MjModel) -> np.ndarray:
     """qpos addresses of the 23 robot joints in `model` (which may hold other free joints too)."""
     return np.array([model.joint(name).qposadr[0] for name in JOINT_NAMES])

@@ -268,5 +268,10 @@
     <key name="home"
          qpos="0 -0.247 0 0.909 0 1.15644 0  0 0.2 0.2 0.2  0 0.2 0.2 0.2  0 0.2 0.2 0.2  0.5 0.2 0.2 0.2"
          ctrl="0 -0.247 0 0.909 0 1.15644 0  0 0.2 0.2 0.2  0 0.2 0.2 0.2  0 0.2 0.2 0.2  0.5 0.2 0.2 0.2"/>
+    <!-- Task start pose: palm facing down 0.35 m above (0.55, 0, 0), fingers pointing along +x.
+         Grasps from above stay on this arm branch (joint5 near pi) for every object pose. -->
+    <key name="ready"
+         qpos="0 -0.0610764 0 0.886994 3.14159 0.623189 0  0 0.2 0.2 0.2  0 0.2 0.2 0.2  0 0.2 0.2 0.2  0.5 0.2 0.2 0.2"
+         ctrl="0 -0.0610764 0 0.886994 3.14159 0.623189 0  0 0.2 0.2 0.2  0 0.2 0.2 0.2  0 0.2 0.2 0.2  0.5 0.2 0.2 0.2"/>
   </keyframe>
 </mujoco>

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 from lerobot_hop.envs.configs import gym_id
@@ -38,3 +39,40 @@ def test_expert_grasps_every_training_object():
 @pytest.mark.parametrize("env_type", sorted(EXPERTS))
 def test_expert_success_rate(env_type):
     assert success_rate(env_type, range(1000, 1050)) >= SUCCESS_BARS[env_type]
+
+
+def test_ready_pose_faces_the_palm_down():
+    """Tasks start palm down, so a top grasp needs no wrist flip (one arm branch for every demo)."""
+    from lerobot_hop.envs.ik import ArmIK
+    from lerobot_hop.robot import ready_qpos
+
+    pose = ArmIK().pose(ready_qpos())
+    assert pose[:3, 0] @ [0.0, 0.0, -1.0] > 0.999  # palm normal (palm-frame x) points down
+    assert pose[2, 3] > 0.3
+
+
+def test_expert_commands_move_smoothly():
+    """No command jumps: each arm joint target moves < 0.15 rad per 50 ms step, from the first step.
+
+    A jump (e.g. a wrist turned at once to the grasp orientation) is an action no policy can infer
+    from the observation before it, and it splits the demos between IK branches.
+    """
+    env = gym.make(gym_id("hop_grasp_lift"))
+    expert = EXPERTS["hop_grasp_lift"]()
+    for seed in range(3):
+        episode = run_expert_episode(env, expert, seed)
+        actions = np.stack([frame["action"] for frame in episode.frames])
+        states = np.stack([frame["observation.state"] for frame in episode.frames])
+        assert np.abs(actions[0, :7] - states[0, :7]).max() < 0.15
+        assert np.abs(np.diff(actions[:, :7], axis=0)).max() < 0.15
+    env.close()
+
+
+def test_round_footprints_are_told_from_boxes():
+    from lerobot_hop.envs.experts import footprint_is_round
+    from lerobot_hop.envs.objects import object_geometry
+
+    assert footprint_is_round(object_geometry("005_tomato_soup_can").hull_vertices)
+    assert footprint_is_round(object_geometry("024_bowl").hull_vertices)
+    assert not footprint_is_round(object_geometry("036_wood_block").hull_vertices)  # square: corners
+    assert not footprint_is_round(object_geometry("010_potted_meat_can").hull_vertices)
