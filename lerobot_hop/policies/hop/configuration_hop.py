@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 from lerobot.configs import FeatureType, NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamWConfig
+from lerobot.optim.schedulers import CosineAnnealingWithWarmupSchedulerConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 OBS_POINTCLOUD = "observation.pointcloud"
@@ -58,6 +59,10 @@ class HOPConfig(PreTrainedConfig):
     optimizer_lr: float = 1e-4
     optimizer_weight_decay: float = 1e-2
     optimizer_grad_clip_norm: float = 0.25
+    # "constant" (HOP's code) or "cosine": linear warmup, then cosine annealing to zero over the run,
+    # which lets short few-demo BC runs end at a small step size.
+    scheduler: str = "constant"
+    scheduler_warmup_steps: int = 100
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -65,6 +70,8 @@ class HOPConfig(PreTrainedConfig):
             raise ValueError(f"dim_model ({self.dim_model}) must be divisible by n_heads ({self.n_heads}).")
         if self.n_obs_steps < 1:
             raise ValueError(f"n_obs_steps must be >= 1, got {self.n_obs_steps}.")
+        if self.scheduler not in ("constant", "cosine"):
+            raise ValueError(f"scheduler must be 'constant' or 'cosine', got {self.scheduler!r}.")
         if self.normalize_by not in ("dataset", "joint_limits"):
             raise ValueError(f"normalize_by must be 'dataset' or 'joint_limits', got {self.normalize_by!r}.")
         if self.normalize_by == "joint_limits":
@@ -111,7 +118,9 @@ class HOPConfig(PreTrainedConfig):
             grad_clip_norm=self.optimizer_grad_clip_norm,
         )
 
-    def get_scheduler_preset(self) -> None:
+    def get_scheduler_preset(self) -> CosineAnnealingWithWarmupSchedulerConfig | None:
+        if self.scheduler == "cosine":
+            return CosineAnnealingWithWarmupSchedulerConfig(num_warmup_steps=self.scheduler_warmup_steps)
         return None
 
     @property
