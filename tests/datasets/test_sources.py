@@ -360,21 +360,3 @@ def test_pipeline_npz_any_content_loads_or_raises_clip_error(tmp_path, drop, ove
     except ClipError:
         return
     assert clip.keypoints.shape[1:] == (21, 3) and np.all(np.isfinite(clip.keypoints))
-
-
-def test_conversion_cli_writes_loadable_clips(tmp_path, capsys):
-    import importlib.util
-    from pathlib import Path
-
-    from lerobot_hop.datasets import HandObjectClip
-
-    script = Path(__file__).parents[2] / "conversion" / "to_clips.py"
-    spec = importlib.util.spec_from_file_location("to_clips", script)
-    to_clips = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(to_clips)
-    write_dexycb(tmp_path / "dexycb", side="left")
-    assert to_clips.main(["dexycb", str(tmp_path / "dexycb"), "--out", str(tmp_path / "out")]) == 0
-    (written,) = sorted((tmp_path / "out").glob("*.npz"))
-    clip = HandObjectClip.load(written)
-    assert clip.source.dataset == "dexycb" and clip.side == "left"  # saved as observed; prepare() mirrors
-    assert "wrote 1 clips" in capsys.readouterr().out

@@ -8,7 +8,9 @@ checks the units and writes into the notes exactly what it did. Anything unreada
 
 from __future__ import annotations
 
+import contextlib
 import pickle
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -79,6 +81,17 @@ def read_transform(path: str | Path) -> np.ndarray:
     except Exception as error:  # numpy's readers fail with many exception types on bad input
         raise ClipError(str(path), f"cannot read a matrix: {type(error).__name__}: {error}") from None
     return rigid_transform(str(path), str(path), value)
+
+
+@contextlib.contextmanager
+def naming(path: Path) -> Iterator[None]:
+    """Re-raise any ClipError of the block with ``path`` in its message, unless it names it already."""
+    try:
+        yield
+    except ClipError as error:
+        if str(path) in error.message:
+            raise
+        raise ClipError(error.clip_id, f"{path}: {error.message}") from None
 
 
 def read_pickle(clip_id: str, path: Path) -> dict:

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_hop.datasets.clip import ClipError, ClipSource, HandObjectClip, Table, read_npz
-from lerobot_hop.datasets.sources._common import homogeneous, observed_clip, rigid_transform
+from lerobot_hop.datasets.sources._common import homogeneous, naming, observed_clip, rigid_transform
 from lerobot_hop.datasets.sources.ho3d import HO3D_TO_MANO
 from lerobot_hop.datasets.sources.placement import (
     DEFAULT_TABLE,
@@ -78,11 +78,17 @@ def load_pipeline_npz(
 ) -> HandObjectClip:
     """A clip from a ``hop-pipeline/1`` file; camera-frame results are made z-up and put on the table."""
     path = Path(path)
-    clip_id = f"npz/{path.stem}"
+    with naming(path):
+        return _pipeline_clip(path, f"npz/{path.stem}", table, target_xy)
+
+
+def _pipeline_clip(
+    path: Path, clip_id: str, table: Table | None, target_xy: tuple[float, float] | None
+) -> HandObjectClip:
     data = read_npz(clip_id, path)
     for key in ("keypoints", "object_points"):
         if key not in data:
-            raise ClipError(clip_id, f"{path}: missing required array {key!r}")
+            raise ClipError(clip_id, f"missing required array {key!r}")
     keypoints = _numeric(data, "keypoints", clip_id)  # may hold NaN where `valid` is False
     points = _numeric(data, "object_points", clip_id)
     if keypoints.ndim != 3 or keypoints.shape[1:] != (21, 3):
