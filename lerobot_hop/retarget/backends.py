@@ -44,7 +44,8 @@ def run_chunk(ref: ClipRef, chunk: Chunk, seed: int, config: RetargetConfig) -> 
             result = retargeter.run(retargeter.setup(attempt_seed(seed, chunk.clip_index, attempt)))
             result.metrics.update(clip_index=chunk.clip_index, attempt=attempt)
             attempts.append(result)
-        return ChunkResult(chunk, clip_id, attempts, source=asdict(clip.source)).to_bytes()
+        source = asdict(clip.source) | clip.observation_record()  # masks per step, for provenance
+        return ChunkResult(chunk, clip_id, attempts, source=source).to_bytes()
     except Exception as error:
         return ChunkResult(chunk, clip_id, error=f"{type(error).__name__}: {error}").to_bytes()
 
