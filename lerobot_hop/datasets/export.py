@@ -4,7 +4,8 @@ Frame j of an episode pairs the observation at control step j (simulated joint s
 point cloud) with the action sent next (the servo targets of step j+1), so a T-step trajectory
 gives T-1 frames. Provenance (source clip, attempt seed, tracking error) is kept per episode in
 `meta/hop_provenance.parquet`, every attempt's metrics (kept or not) in `meta/hop_attempts.parquet`;
-both travel with the dataset to the Hub.
+both travel with the dataset to the Hub. Where the provenance holds the source clip's observation
+masks (one bool per control step), the card says how much of the data was interpolated.
 """
 
 from __future__ import annotations
@@ -32,6 +33,8 @@ from lerobot_hop.features import (
 PROVENANCE_FILE = "meta/hop_provenance.parquet"
 ATTEMPTS_FILE = "meta/hop_attempts.parquet"
 CARD_TAGS = ("hop", "retargeting", "dexterous-manipulation", "xarm7", "allegro")
+# HandObjectClip.observation_record() as the retarget job stores it (under its "source_" prefix).
+OBSERVATION_COLUMNS = ("source_hand_observed", "source_object_observed")
 
 
 @dataclass
@@ -119,7 +122,22 @@ def _write_episodes(
     pd.DataFrame(provenance).to_parquet(staging / PROVENANCE_FILE, index=False)
     if attempts is not None:
         attempts.to_parquet(staging / ATTEMPTS_FILE, index=False)
-    save_card(dataset, repo_id, description, license)
+    save_card(dataset, repo_id, " ".join(filter(None, [description, observation_note(provenance)])), license)
+
+
+def observation_note(provenance: list[dict]) -> str:
+    """The card's sentence on the share of source frames that were interpolated, not observed."""
+    hand_column, object_column = OBSERVATION_COLUMNS
+    rows = [row for row in provenance if hand_column in row and object_column in row]
+    if not rows:
+        return ""
+    hand = np.concatenate([np.asarray(row[hand_column], dtype=bool) for row in rows])
+    obj = np.concatenate([np.asarray(row[object_column], dtype=bool) for row in rows])
+    return (
+        f"Interpolated rather than observed in the source clips: {np.mean(~(hand & obj)):.1%} of "
+        f"{len(hand)} frames (hand {np.mean(~hand):.1%}, object {np.mean(~obj):.1%}); per-step masks "
+        f"in {PROVENANCE_FILE} ({', '.join(OBSERVATION_COLUMNS)})."
+    )
 
 
 def save_card(
