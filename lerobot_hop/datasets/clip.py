@@ -276,7 +276,7 @@ class HandObjectClip:
             more = f" (and {len(long) - 1} more)" if len(long) > 1 else ""
             raise ClipError(
                 self.clip_id,
-                f"{gap.part} unobserved for {gap.seconds:.2f} s at frames {frame_ranges([gap[1:3]])} "
+                f"{gap.part} unobserved for {gap.seconds:.2f} s at clip frames {frame_ranges([gap[1:3]])} "
                 f"(t = {t[gap.start]:.2f}-{t[gap.stop - 1]:.2f} s){more}, longer than the {max_gap_s:g} s "
                 "that may be interpolated: cut such gaps out with split_at_gaps()",
             )
@@ -333,7 +333,7 @@ class HandObjectClip:
                 a,
                 b,
                 replace(self.source, sequence_id=f"{self.source.sequence_id}/part{k}").noted(
-                    f"part {k} of {len(pieces)}: frames {a}-{b - 1} (t = {t[a]:.2f}-{t[b - 1]:.2f} s), "
+                    f"part {k} of {len(pieces)}: t = {t[a]:.2f}-{t[b - 1]:.2f} s, "
                     f"cut at gaps longer than {max_gap_s:g} s"
                 ),
             )

@@ -171,19 +171,21 @@ def test_gap_limit_in_seconds(fps, missing, ok):
     if ok:
         assert clip.prepare().num_frames == 40
     else:
-        with pytest.raises(ClipError, match=rf"hand unobserved for .* at frames 10-{9 + missing} "):
+        with pytest.raises(ClipError, match=rf"hand unobserved for .* at clip frames 10-{9 + missing} "):
             clip.prepare()
 
 
 def test_long_gap_rejected_with_its_place_or_split_out():
     clip = make_clip(t=90, object_observed=hidden(90, range(40, 50)))  # 11/30 s from frame 39 to 50
-    with pytest.raises(ClipError, match=r"object unobserved for 0.37 s at frames 40-49 \(t = 1.33-1.63 s\)"):
+    with pytest.raises(
+        ClipError, match=r"object unobserved for 0.37 s at clip frames 40-49 \(t = 1.33-1.63 s\)"
+    ):
         clip.validate()
     first, second = clip.split_at_gaps()
     assert (first.num_frames, second.num_frames) == (40, 40)
     assert second.timestamps[0] == pytest.approx(50 / 30) and second.object_observed.all()
     assert (first.clip_id, second.clip_id) == ("test/seq-1/part1", "test/seq-1/part2")
-    assert "part 2 of 2: frames 50-89 (t = 1.67-2.97 s)" in second.source.notes
+    assert "part 2 of 2: t = 1.67-2.97 s, cut at gaps longer than 0.25 s" in second.source.notes
     np.testing.assert_array_equal(second.keypoints, clip.keypoints[50:])
     whole = make_clip(hand_observed=hidden(45, range(10, 16)))  # 0.23 s: short enough
     assert whole.split_at_gaps() == [whole]

@@ -78,7 +78,7 @@ def test_long_gap_splits_the_sequence_or_rejects_it(tmp_path):
         "npz", tmp_path / "video.npz", "--out", tmp_path / "reject", "--long-gaps", "reject"
     )
     assert code == to_clips.EXIT_NOTHING == 1 and not list((tmp_path / "reject").glob("*.npz"))
-    assert "hand unobserved for 0.37 s at frames 40-49" in report["failed"][0]["reason"]
+    assert "hand unobserved for 0.37 s at clip frames 40-49" in report["failed"][0]["reason"]
     code, _ = convert("npz", tmp_path / "video.npz", "--out", tmp_path / "wide", "--max-gap", "0.4")
     assert code == 0 and [p.name for p in (tmp_path / "wide").glob("*.npz")] == ["video.npz"]
 

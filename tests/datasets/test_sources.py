@@ -47,7 +47,7 @@ def test_dexycb_unobserved_frames_trimmed_at_the_ends_and_marked_in_between(tmp_
     np.testing.assert_allclose(clip.object_pose, obj[3:29], atol=1e-5)  # constant spin: slerp exact
     for note in (
         "frames 0-2 trimmed",
-        "frames 29-29 trimmed",
+        "frames 29 trimmed",
         "hand interpolated in frames 12-13 (2)",
         "object interpolated in frames 20 (1)",
     ):
@@ -172,7 +172,7 @@ def test_ho3d_unobserved_frames_trimmed_at_the_ends_and_marked_in_between(tmp_pa
     np.testing.assert_array_equal(np.flatnonzero(~clip.object_observed) + 2, [22])
     np.testing.assert_allclose(clip.keypoints, hand[2:29], atol=1e-9)
     np.testing.assert_allclose(clip.object_pose, obj[2:29], atol=1e-9)
-    assert "frames 0-1 trimmed" in clip.source.notes and "frames 29-29 trimmed" in clip.source.notes
+    assert "frames 0-1 trimmed" in clip.source.notes and "frames 29 trimmed" in clip.source.notes
     assert "hand interpolated in frames 14-16 (3)" in clip.source.notes
     assert clip.gaps()[0].seconds == pytest.approx(4 / 30)  # frame 13 to frame 17
 

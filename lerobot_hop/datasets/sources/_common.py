@@ -180,8 +180,8 @@ def observed_clip(
             raise ClipError(clip_id, f"{where}: {name} has NaN or inf values where observed")
     check_units(clip_id, where, keypoints[keep][both], object_points, object_pose[keep][both])
     notes = [
-        *([f"frames 0-{first - 1} trimmed (hand or object unobserved)"] if first else []),
-        *([f"frames {stop}-{n - 1} trimmed (hand or object unobserved)"] if stop < n else []),
+        *([f"frames {frame_ranges([(0, first)])} trimmed (hand or object unobserved)"] if first else []),
+        *([f"frames {frame_ranges([(stop, n)])} trimmed (hand or object unobserved)"] if stop < n else []),
         *(
             f"{part} interpolated in frames {frame_ranges(runs(~mask), offset=first)} ({int((~mask).sum())})"
             for part, mask in (("hand", hand), ("object", obj))
