@@ -47,7 +47,7 @@ MIN_HAND_SPAN = 0.05
 # Keypoints are joint centres, ~1 cm inside the skin: a hand touching the object comes this close.
 NEAR_OBJECT_DISTANCE = 0.05
 # The longest stretch (from the last observed frame before to the first after) that may be filled
-# by interpolation: 4 missing frames at 20 Hz, 6 at 30 Hz. A hand moves ~5 cm in that time.
+# by interpolation: 4 missing frames at 20 Hz, 6 at 30 Hz; a hand reaching at 0.2 m/s moves 5 cm.
 MAX_GAP_S = 0.25
 SCHEMA = "hop-clip/2"  # /2 added hand_observed and object_observed; /1 files load as fully observed
 READABLE_SCHEMAS = ("hop-clip/1", SCHEMA)
@@ -274,9 +274,10 @@ class HandObjectClip:
         if long:
             gap, t = long[0], self.timestamps
             more = f" (and {len(long) - 1} more)" if len(long) > 1 else ""
+            frames = frame_ranges([(gap.start, gap.stop)])
             raise ClipError(
                 self.clip_id,
-                f"{gap.part} unobserved for {gap.seconds:.2f} s at clip frames {frame_ranges([gap[1:3]])} "
+                f"{gap.part} unobserved for {gap.seconds:.2f} s at clip frames {frames} "
                 f"(t = {t[gap.start]:.2f}-{t[gap.stop - 1]:.2f} s){more}, longer than the {max_gap_s:g} s "
                 "that may be interpolated: cut such gaps out with split_at_gaps()",
             )
@@ -462,13 +463,12 @@ class HandObjectClip:
                     center_xy=tuple(float(v) for v in d["table_center_xy"]),
                     size_xy=tuple(float(v) for v in d["table_size_xy"]),
                 )
-            source = ClipSource(
-                **{
-                    k: str(d[k])
-                    for k in ("dataset", "sequence_id", "object_name", "licence", "notes")
-                    if k in d
-                }
-            )
+        except (KeyError, TypeError, ValueError) as error:
+            raise ClipError(str(path), f"bad table fields: {error!r}") from None
+        source = ClipSource(
+            **{k: str(d[k]) for k in ("dataset", "sequence_id", "object_name", "licence", "notes") if k in d}
+        )
+        try:
             return cls(
                 keypoints=d["keypoints"],
                 timestamps=d["timestamps"],
@@ -482,10 +482,8 @@ class HandObjectClip:
                 hand_observed=d.get("hand_observed"),
                 object_observed=d.get("object_observed"),
             )
-        except ClipError as error:
+        except ClipError as error:  # name the file, not the clip it claims to be
             raise ClipError(str(path), error.message) from None
-        except (KeyError, TypeError, ValueError) as error:  # table fields missing or not numbers
-            raise ClipError(str(path), f"bad table fields: {error!r}") from None
 
 
 def hand_span(keypoints: np.ndarray) -> float:
