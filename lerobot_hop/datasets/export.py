@@ -13,7 +13,7 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -68,10 +68,13 @@ def write_dataset(
     root: str | Path,
     repo_id: str,
     attempts: pd.DataFrame | None = None,
-    description: str = "",
+    description: str | Callable[[], str] = "",
     license: str = "apache-2.0",
 ) -> Path:
-    """Write all episodes to a new dataset at `root` (atomically, see `staged_directory`)."""
+    """Write all episodes to a new dataset at `root` (atomically, see `staged_directory`).
+
+    `description` may be a callable: it is called for the card once every episode is written, so
+    the card can state figures over all of them."""
     root = Path(root)
     with staged_directory(root) as staging:
         _write_episodes(episodes, staging, repo_id, attempts, description, license)
@@ -83,7 +86,7 @@ def _write_episodes(
     staging: Path,
     repo_id: str,
     attempts: pd.DataFrame | None,
-    description: str,
+    description: str | Callable[[], str],
     license: str,
 ) -> None:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
@@ -122,7 +125,8 @@ def _write_episodes(
     pd.DataFrame(provenance).to_parquet(staging / PROVENANCE_FILE, index=False)
     if attempts is not None:
         attempts.to_parquet(staging / ATTEMPTS_FILE, index=False)
-    save_card(dataset, repo_id, " ".join(filter(None, [description, observation_note(provenance)])), license)
+    text = description() if callable(description) else description
+    save_card(dataset, repo_id, " ".join(filter(None, [text, observation_note(provenance)])), license)
 
 
 def observation_note(provenance: list[dict]) -> str:

@@ -16,8 +16,17 @@ import numpy as np
 
 from lerobot_hop.datasets import HandObjectClip, Table
 from lerobot_hop.features import NUM_POINTS
+from lerobot_hop.retarget.contact import (
+    HUMAN_TIPS,
+    ROBOT_TIPS,
+    ContactConfig,
+    ContactTrace,
+    SurfaceDistance,
+    contact_metrics,
+    contact_targets,
+)
 from lerobot_hop.retarget.mapping import HandMapping, MappingConfig
-from lerobot_hop.retarget.optimizer import OptimizerConfig, StepOptimizer
+from lerobot_hop.retarget.optimizer import OptimizerConfig, make_optimizer
 from lerobot_hop.retarget.randomize import AttemptSetup, RandomizationConfig, sample_setup
 from lerobot_hop.retarget.sim import RetargetScene, SimConfig
 from lerobot_hop.robot import CONTROL_DT, CONTROL_FPS, SceneConfig
@@ -25,8 +34,21 @@ from lerobot_hop.robot import CONTROL_DT, CONTROL_FPS, SceneConfig
 
 @dataclass
 class PruneConfig:
-    max_error: float = 0.03  # m, per keypoint, at every step
-    early_stop: bool = True  # stop simulating an attempt once it is pruned
+    """When an attempt is dropped, besides touching a forbidden geom ("contact:<geom>").
+
+    max_error: "tracking" when a fingertip is farther than this from its target at any step (m);
+    max_hand_error: the same for the other human-mapped keypoints, whose targets are softer
+    terms of Eq. 1 that the robot's different proportions cannot all meet (the forearm keypoint
+    is a preference and is not checked);
+    min_contact_preserved: "contact_lost" when the attempt keeps a smaller share of the human's
+    contact frames (`contact.py`; None: off);
+    early_stop: stop simulating an attempt once it is pruned.
+    """
+
+    max_error: float = 0.03
+    max_hand_error: float = 0.06
+    min_contact_preserved: float | None = 0.8
+    early_stop: bool = True
 
 
 @dataclass
@@ -36,11 +58,12 @@ class RetargetConfig:
     time_scale: slow-motion factor. The clip is resampled at 20·s frames per second of its own
     time and replayed at 20 Hz. At s = 1 (real time) the hand servos (torque-limited to ~4.7 rad/s)
     keep up with human grasps; s = 2 helps a robot model with slower fingers or very fast clips.
-    table_clearance: in frames where a target is below the clip's table top + this, all the
-    frame's targets are raised together until none is (a rigid lift keeps the hand's shape;
-    clamping single keypoints distorts it into unreachable poses). Human fingertip keypoints sit
-    ~1 cm above a table they touch; the robot's 1.2 cm-radius fingertips would press into it and
-    every such attempt would be pruned for a contact the human made on purpose.
+    table_clearance: fingertip targets are kept at least this far above the clip's table top.
+    Human fingertip keypoints sit ~1 cm above a table they touch; the robot's 1.2 cm-radius
+    fingertips would press into it and every such attempt would be pruned for a contact the
+    human made on purpose.
+    palm_clearance: in frames where another hand target is below the table top + this, those
+    targets are raised together until none is (a rigid lift keeps the hand's shape).
     """
 
     mapping: MappingConfig = field(default_factory=MappingConfig)
@@ -48,9 +71,11 @@ class RetargetConfig:
     sim: SimConfig = field(default_factory=SimConfig)
     randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
     prune: PruneConfig = field(default_factory=PruneConfig)
+    contact: ContactConfig = field(default_factory=ContactConfig)
     num_points: int = NUM_POINTS
     time_scale: float = 1.0
     table_clearance: float = 0.02
+    palm_clearance: float = 0.04
 
 
 def prepare_clip(clip: HandObjectClip, config: RetargetConfig) -> HandObjectClip:
@@ -64,8 +89,9 @@ class AttemptResult:
 
     Arrays are per control step k = 0..T-1: states[k] = φ[k] (simulated joint state after step k),
     actions[k] = the servo targets sent at step k (the Eq. 1 solution plus feed-forward),
-    errors[k] = per-keypoint distances (K,) to the targets after step k,
-    pointclouds[k] = object points in the base frame at frame k.
+    errors[k] = fingertip distances (4,) to their targets after step k (thumb, index, middle, ring),
+    pointclouds[k] = object points in the base frame at frame k,
+    contacts[k] = the (4, 4) `ContactTrace.arrays()` row of frame k (fingers x measures).
     """
 
     metrics: dict
@@ -73,6 +99,7 @@ class AttemptResult:
     actions: np.ndarray | None = None
     errors: np.ndarray | None = None
     pointclouds: np.ndarray | None = None
+    contacts: np.ndarray | None = None
 
 
 def farthest_points(points: np.ndarray, n: int) -> np.ndarray:
@@ -95,11 +122,15 @@ class ClipRetargeter:
         self.config = config
         self.clip = clip
         self.mapping = HandMapping(config.mapping)
-        self.targets = self.mapping.targets(clip.keypoints)  # (T, K, 3), clip frame
+        self.human_tips = clip.keypoints[:, list(HUMAN_TIPS)]  # raw, for the contact term and measure
+        self.surface = SurfaceDistance(clip.object_points)
         table = clip.table or Table()
-        floor = table.height + config.table_clearance
-        self.targets[..., 2] += np.maximum(floor - self.targets[..., 2].min(axis=1), 0.0)[:, None]
-        self.optimizer = StepOptimizer(self.mapping.robot_keypoints, self.mapping.weights, config.optimizer)
+        self.targets = self._targets(clip, table.height)  # (T, K, 3), clip frame
+        # Tracking limit per keypoint: fingertips, the other human keypoints, the forearm (none).
+        limits = [config.prune.max_hand_error] * len(self.mapping.human) + [np.inf] * self.mapping.forearm
+        self.error_limits = np.array(limits)
+        self.error_limits[self.mapping.tip_columns] = config.prune.max_error
+        self.optimizer = make_optimizer(self.mapping.robot_keypoints, self.mapping.weights, config.optimizer)
         self.table_xy = table.center_xy
         hull = clip.object_vertices if clip.object_vertices is not None else clip.object_points
         scene = SceneConfig(
@@ -107,9 +138,28 @@ class ClipRetargeter:
             table_height=table.height,
             table_half_size=(table.size_xy[0] / 2, table.size_xy[1] / 2),
         )
-        self.scene = RetargetScene(hull, self.mapping.robot_keypoints, scene, config.sim)
+        self.scene = RetargetScene(hull, self.mapping.robot_keypoints, scene, config.sim, ROBOT_TIPS)
         self.cloud_points = clip.object_points[farthest_points(clip.object_points, config.num_points)]
         self.pivot_xy = clip.object_pose[0, :2, 3].copy()
+
+    def _targets(self, clip: HandObjectClip, table_height: float) -> np.ndarray:
+        """Eq. 1's targets: the mapping, the contact term on the fingertips, the table rules."""
+        cfg, tips = self.config, self.mapping.tip_columns
+        targets = self.mapping.targets(clip.keypoints)
+        if cfg.contact.target_offset is not None:
+            targets[:, tips] = contact_targets(
+                self.surface,
+                self.human_tips,
+                clip.object_pose,
+                cfg.contact.target_within,
+                cfg.contact.target_offset,
+            )[0]
+        hand = np.delete(targets, tips, axis=1)
+        hand[..., 2] += np.maximum(table_height + cfg.palm_clearance - hand[..., 2].min(axis=1), 0.0)[:, None]
+        others = np.setdiff1d(np.arange(targets.shape[1]), tips)
+        targets[:, others] = hand
+        targets[:, tips, 2] = np.maximum(targets[:, tips, 2], table_height + cfg.table_clearance)
+        return targets
 
     def setup(self, seed: int) -> AttemptSetup:
         return sample_setup(seed, self.table_xy, self.pivot_xy, self.config.randomization)
@@ -122,11 +172,10 @@ class ClipRetargeter:
         n = len(targets)
         states, actions = np.zeros((n, 23)), np.zeros((n, 23))
         errors = np.zeros((n, targets.shape[1]))
+        tips, depths = np.zeros((n, len(ROBOT_TIPS), 3)), np.zeros((n, len(ROBOT_TIPS)))
         evaluations = opt.evaluations
 
-        action = solution = opt.solve(
-            targets[0], setup.q_init, setup.q_init, smoothness=0.0, max_evals=cfg.optimizer.init_max_evals
-        )
+        action = solution = opt.solve(targets[0], setup.q_init, setup.q_init, smoothness=0.0, initial=True)
         scene.reset(action, setup.table_xy, setup.table_yaw, poses[0])
         touched = scene.forbidden_contacts()
         reason, step = "", 0
@@ -137,13 +186,23 @@ class ClipRetargeter:
                 touched = scene.step(action, poses[k])
             states[k], actions[k] = scene.joint_state, action
             errors[k] = np.linalg.norm(scene.keypoints - targets[k], axis=1)
+            tips[k], depths[k] = scene.tip_positions, scene.tip_penetration()
             if not reason and touched:
                 reason, step = "contact:" + "+".join(sorted(touched)), k
-            elif not reason and errors[k].max() > cfg.prune.max_error:
+            elif not reason and np.any(errors[k] > self.error_limits):
                 reason, step = "tracking", k
             if reason and cfg.prune.early_stop:
                 break
         done = k + 1
+        tip_errors = errors[:, self.mapping.tip_columns]
+        hand = np.setdiff1d(np.flatnonzero(np.isfinite(self.error_limits)), self.mapping.tip_columns)
+        worst = int((errors[:done] / self.error_limits).max(axis=0).argmax())
+        human_tips = self.human_tips[:done] @ rot.T + trans
+        trace = ContactTrace.measure(self.surface, human_tips, tips[:done], poses[:done], depths[:done])
+        contact = contact_metrics(trace, cfg.contact)
+        floor, preserved = cfg.prune.min_contact_preserved, contact["contact_preserved"]
+        if not reason and None not in (floor, preserved) and preserved < floor:
+            reason, step = "contact_lost", done - 1
         metrics = {
             **setup.metrics(),
             "kept": not reason,
@@ -151,12 +210,14 @@ class ClipRetargeter:
             "fail_step": step if reason else -1,
             "steps_simulated": done,
             "num_frames": n,
-            "max_error": float(errors[:done].max()),
-            "worst_keypoint": self.mapping.robot_keypoints[int(errors[:done].max(axis=0).argmax())],
-            "mean_error": float(errors[:done].max(axis=1).mean()),
+            "max_error": float(tip_errors[:done].max()),
+            "mean_error": float(tip_errors[:done].max(axis=1).mean()),
+            "max_hand_error": float(errors[:done, hand].max()) if hand.size else 0.0,
+            "worst_keypoint": self.mapping.robot_keypoints[worst],
             "optimizer_evals": opt.evaluations - evaluations,
+            **contact,
         }
         if reason:
             return AttemptResult(metrics)
         clouds = np.einsum("tij,pj->tpi", poses[:, :3, :3], self.cloud_points) + poses[:, None, :3, 3]
-        return AttemptResult(metrics, states, actions, errors, clouds.astype(np.float32))
+        return AttemptResult(metrics, states, actions, tip_errors, clouds.astype(np.float32), trace.arrays())

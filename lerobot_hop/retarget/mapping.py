@@ -1,17 +1,26 @@
 """Human hand keypoints -> robot keypoint targets x_h[k] of Eq. 1.
 
 The Allegro hand is not a scaled human hand: its knuckles are 4.35 cm apart (a human's ~2 cm),
-its fingers 1.5-1.8x longer and its thumb has different bone proportions. Matching raw positions
-would ask for the impossible, so the mapping keeps what matters for the interaction and adapts the
-rest to the robot's own geometry:
+its fingers 1.5-1.8x longer and its thumb has different bone proportions. No robot pose puts
+every keypoint on the human's, so the mapping decides what must match and what may give:
 
-* palm: the human palm frame (origin at the centroid of the index/middle/ring knuckles, axes from
-  the knuckles and the wrist) carries the robot's own palm template (wrist, knuckles, thumb base as
-  they sit on the robot), so the robot palm takes the human palm's pose without distortion;
-* fingers: each bone keeps the human bone's direction with the robot bone's length (times
-  ``bone_scale``), chained from the mapped knuckle, so the robot finger curls like the human one.
+* fingertips (`fingertips="human"`, default): the robot tips target the human fingertips
+  themselves (the contact term in `contact.py` refines them while the human touches), with
+  weight 1; they carry the interaction with the object;
+* the rest of the hand, as softer terms (weight 0.05): the human palm frame (origin at the
+  centroid of the index/middle/ring knuckles, axes from the knuckles and the wrist) carries the
+  robot's own palm template (wrist, knuckles, thumb base as they sit on the robot), each finger
+  bone keeps the human bone's direction with the robot bone's length (times ``bone_scale``), and
+  this robot-proportioned hand is moved back as a whole until its fingertips' centroid is the
+  human's: the bigger hand's palm sits farther back, and the arm absorbs it. These terms keep
+  the palm orientation and the finger directions human-like without pulling the tips off;
+* forearm: the arm's joint-6 housing (`kp_forearm`) targets a point `forearm_height` above the
+  wrist target (weight 0.05). The arm is redundant about the hand; without this the housing may
+  hang below the hand of a low grasp and hit the table.
 
-Anchoring at the knuckles rather than the wrist keeps the fingers where the object is.
+`fingertips="robot_hand"` is the earlier mapping: the robot-proportioned hand anchored at the
+human knuckles, its tips wherever the longer fingers reach (26-44 mm from the human's).
+Scaling the human hand up about the wrist does not work either: it moves the tips off the object.
 """
 
 from __future__ import annotations
@@ -21,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
+from lerobot_hop.retarget.contact import HUMAN_TIPS
 from lerobot_hop.robot import HUMAN_TO_ROBOT, RobotKinematics, home_qpos
 
 # Human keypoints that define the palm frame (MANO order): wrist, index, middle, ring knuckles.
@@ -36,11 +46,20 @@ FINGER_BONES = (
     (13, 14), (14, 15), (15, 16),
 )  # fmt: skip
 HUMAN_KEYPOINTS = tuple(sorted(HUMAN_TO_ROBOT))  # the 17 mapped human keypoints
+FOREARM = "forearm"  # robot keypoint without a human counterpart
+FINGERTIP_MODES = ("human", "robot_hand")
 
 
 def _default_weights() -> dict[int, float]:
+    weights = dict.fromkeys(HUMAN_KEYPOINTS, 0.05)  # palm orientation and finger directions
+    weights.update(dict.fromkeys(HUMAN_TIPS, 1.0))  # fingertips carry the contacts
+    return weights
+
+
+def robot_hand_weights() -> dict[int, float]:
+    """The weights of the earlier `fingertips="robot_hand"` mapping."""
     weights = dict.fromkeys(HUMAN_KEYPOINTS, 1.0)
-    weights.update({4: 2.0, 8: 2.0, 12: 2.0, 16: 2.0})  # fingertips decide contacts
+    weights.update(dict.fromkeys(HUMAN_TIPS, 2.0))
     weights.update({1: 0.5})  # the robot's thumb base moves with thj0; the human's barely does
     return weights
 
@@ -50,6 +69,10 @@ class MappingConfig:
     """How human keypoints become robot targets, and how much each target matters.
 
     weights: per human keypoint index (MANO order) -> weight in Eq. 1; 0 drops a keypoint.
+    fingertips: "human" (the robot tips target the human tips, the robot hand sits back) or
+    "robot_hand" (the earlier mapping, anchored at the human knuckles).
+    forearm_weight, forearm_height: the forearm keypoint's weight (0 drops it) and how far above
+    the wrist target its target is (m).
     bone_scale: robot finger bone lengths are multiplied by this (1 = the robot's own lengths).
     smoothing: σ in frames of a zero-phase Gaussian filter over time applied to the keypoints first.
     Video keypoint jitter of ~2 mm on knuckles 4 cm apart tilts the palm frame by ~0.05 rad per
@@ -58,6 +81,9 @@ class MappingConfig:
     """
 
     weights: dict[int, float] = field(default_factory=_default_weights)
+    fingertips: str = "human"
+    forearm_weight: float = 0.05
+    forearm_height: float = 0.1
     bone_scale: float = 1.0
     smoothing: float = 2.0
 
@@ -86,9 +112,17 @@ class HandMapping:
         unknown = set(self.config.weights) - set(HUMAN_KEYPOINTS)
         if unknown:
             raise ValueError(f"weights for unmapped keypoints {sorted(unknown)}; mapped: {HUMAN_KEYPOINTS}")
+        if self.config.fingertips not in FINGERTIP_MODES:
+            raise ValueError(f"fingertips must be one of {FINGERTIP_MODES}, got {self.config.fingertips!r}")
         self.human = tuple(h for h in HUMAN_KEYPOINTS if self.config.weights.get(h, 0.0) > 0)
-        self.robot_keypoints = tuple(HUMAN_TO_ROBOT[h] for h in self.human)
-        self.weights = np.array([self.config.weights[h] for h in self.human])
+        if not set(HUMAN_TIPS) <= set(self.human):
+            raise ValueError(f"the fingertips {HUMAN_TIPS} need weights > 0: they carry the contacts")
+        self.forearm = self.config.forearm_weight > 0
+        self.robot_keypoints = tuple(HUMAN_TO_ROBOT[h] for h in self.human) + (FOREARM,) * self.forearm
+        self.weights = np.array(
+            [self.config.weights[h] for h in self.human] + [self.config.forearm_weight] * self.forearm
+        )
+        self.tip_columns = [self.human.index(h) for h in HUMAN_TIPS]  # target columns, HUMAN_TIPS order
         # The robot's own hand at its home pose gives the palm template and the bone lengths.
         robot = np.zeros((21, 3))
         kinematics = RobotKinematics(tuple(HUMAN_TO_ROBOT[h] for h in HUMAN_KEYPOINTS))
@@ -99,7 +133,8 @@ class HandMapping:
         self.bone_lengths = {bone: self.config.bone_scale * length for bone, length in lengths.items()}
 
     def targets(self, keypoints: np.ndarray) -> np.ndarray:
-        """(T, 21, 3) human keypoints -> (T, K, 3) robot targets, K = len(self.robot_keypoints)."""
+        """(T, 21, 3) human keypoints -> (T, K, 3) robot targets, K = len(self.robot_keypoints)
+        (the forearm target last, when it is used)."""
         keypoints = np.asarray(keypoints, dtype=np.float64)
         if self.config.smoothing > 0:
             keypoints = gaussian_filter1d(keypoints, self.config.smoothing, axis=0, mode="nearest")
@@ -111,7 +146,15 @@ class HandMapping:
             bone = keypoints[..., c, :] - keypoints[..., p, :]
             direction = bone / np.maximum(np.linalg.norm(bone, axis=-1, keepdims=True), 1e-9)
             out[..., c, :] = out[..., p, :] + self.bone_lengths[(p, c)] * direction
-        return out[..., list(self.human), :]
+        if self.config.fingertips == "human":
+            tips = list(HUMAN_TIPS)
+            out += (keypoints[..., tips, :] - out[..., tips, :]).mean(axis=-2, keepdims=True)
+            out[..., tips, :] = keypoints[..., tips, :]
+        targets = out[..., list(self.human), :]
+        if not self.forearm:
+            return targets
+        forearm = out[..., WRIST, :] + np.array([0.0, 0.0, self.config.forearm_height])
+        return np.concatenate([targets, forearm[..., None, :]], axis=-2)
 
 
 def humanize(robot_keypoints: np.ndarray, palm_scale: float = 0.8, bone_scale: float = 0.6) -> np.ndarray:
@@ -120,7 +163,7 @@ def humanize(robot_keypoints: np.ndarray, palm_scale: float = 0.8, bone_scale: f
     robot_keypoints: (T, 17, 3) in HUMAN_KEYPOINTS order (FK of a robot trajectory). The palm is
     shrunk about the knuckle centroid (same frame and origin), bones shortened along their own
     direction, and a little finger added beside the ring finger. Used to build test clips whose
-    retargeting has a known, reachable answer (with `MappingConfig(bone_scale=1)`).
+    retargeting has a known, reachable answer (with the `fingertips="robot_hand"` mapping).
     """
     robot = np.zeros((*robot_keypoints.shape[:-2], 21, 3))
     robot[..., list(HUMAN_KEYPOINTS), :] = robot_keypoints

@@ -1,11 +1,17 @@
-"""The per-step retargeting problem (HOP Eq. 1), solved with NLopt L-BFGS and analytic gradients.
+"""The per-step retargeting problem (HOP Eq. 1) and two solvers for it.
 
-    min_a  ½ Σ_i w_i ‖x_i − f_i(a)‖² + λ ‖a − φ‖²   subject to joint limits,
+    min_a  ½ Σ_i w_i ‖x_i − f_i(a)‖²  +  λ ‖a − φ‖²        subject to joint limits
+           (keypoint term)               (smoothness term)
 
-with f_i the pinocchio FK of robot keypoint i and φ the joint state the simulator reached at the
-previous step. The gradient comes from one `computeJointJacobians` pass: for a point p on joint
-chain S, ∂p/∂a_j = v_j + ω_j × p (world-frame joint twists), so the gradient contracts residuals
-against the twists without ever forming the (K, 3, 23) Jacobian.
+with f_i the forward kinematics of robot keypoint i and φ the joint state the simulator reached at
+the previous step. Eq. 1 is a bound-constrained least-squares problem, so:
+
+* `lm` (default): projected Levenberg-Marquardt on the residuals [√w (f(a) − x); √λ (a − φ)].
+  f and its (K, 3, 23) Jacobian come from one MuJoCo kinematics pass over the same MJCF: for a
+  hinge, ∂p/∂a_j = axis_j × (p − anchor_j), vectorised over keypoints and joints, so an iteration
+  is a handful of numpy calls. Warm-started at the previous solution it converges in 1-3 steps.
+* `nlopt`: NLopt low-storage BFGS (the paper's solver) with pinocchio gradients, kept as the
+  reference: it needs ~40 objective evaluations per step for the same objective.
 """
 
 from __future__ import annotations
@@ -13,28 +19,155 @@ from __future__ import annotations
 import contextlib
 from dataclasses import dataclass
 
+import mujoco
 import nlopt
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dposv
 
-from lerobot_hop.robot import NUM_JOINTS, RobotKinematics, joint_limits
+from lerobot_hop.robot import (
+    NUM_JOINTS,
+    RobotKinematics,
+    joint_limits,
+    joint_qpos_indices,
+    load_mujoco_model,
+    site_name,
+)
+
+SOLVERS = ("lm", "nlopt")
 
 
 @dataclass
 class OptimizerConfig:
     """λ is per rad² against ½ Σ w ‖·‖² in m²: λ = 1e-3 trades 1 cm² of weighted error against
-    (0.22 rad)² of joint motion per step; `init_*` govern the first frame, solved from the
-    randomised initial joint state without the smoothness term."""
+    (0.22 rad)² of joint motion per step. `init_*` govern the first frame, solved from the
+    randomised initial joint state without the smoothness term.
 
+    lm: stop after `max_iterations` steps or when a step lowers the objective by less than
+    `ftol_rel` of its value (or moves no joint by more than `xtol_abs`); `damping` is the initial
+    Levenberg damping μ (raised ×10 on a rejected step, lowered ×0.3 on an accepted one).
+    nlopt: `max_evals` objective evaluations per step, NLopt's own ftol_rel / xtol_abs.
+    """
+
+    solver: str = "lm"
     smoothness: float = 1e-3  # λ
-    max_evals: int = 40
     ftol_rel: float = 1e-6
     xtol_abs: float = 1e-6
+    max_iterations: int = 20
+    init_max_iterations: int = 300
+    damping: float = 1e-6
+    max_evals: int = 40
     init_max_evals: int = 600
 
 
+class KeypointJacobian:
+    """Robot keypoint positions f(a) (K, 3) and ∂f/∂a (K, 3, 23) from MuJoCo's kinematics of the
+    robot alone (its qpos is the project's 23-joint vector)."""
+
+    def __init__(self, robot_keypoints: tuple[str, ...]):
+        self.model = load_mujoco_model()
+        self.data = mujoco.MjData(self.model)
+        if not np.array_equal(joint_qpos_indices(self.model), np.arange(NUM_JOINTS)):
+            raise RuntimeError("the robot model's qpos is not the project's joint vector")
+        self.sites = [self.model.site(site_name(k)).id for k in robot_keypoints]
+        self._site_array = np.array(self.sites)
+        self.jacobian = np.zeros((len(self.sites), 3, NUM_JOINTS))
+        self._rows = list(zip(self.jacobian, self.sites, strict=True))  # mj_jacSite writes into these
+
+    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and Jacobian at q; both are overwritten by the next call unless copied."""
+        m, d = self.model, self.data
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)  # the joint axes mj_jacSite reads
+        for rows, site in self._rows:
+            mujoco.mj_jacSite(m, d, rows, None, site)
+        return d.site_xpos[self._site_array], self.jacobian
+
+
+def eq1_objective(
+    positions: np.ndarray, targets: np.ndarray, weights: np.ndarray, delta: np.ndarray, lam: float
+):
+    """Eq. 1's value for keypoint positions f(a), targets x, weights w and a − φ."""
+    residual = positions - targets
+    return 0.5 * float(np.sum(weights[:, None] * residual * residual)) + lam * float(delta @ delta)
+
+
+class LevenbergMarquardt:
+    """Eq. 1 by projected Levenberg-Marquardt: joints at a bound that the step would push out are
+    held there, the rest take the damped Gauss-Newton step (a Cholesky solve), clipped to the
+    limits; a step that does not lower the objective is retried with 10x the damping."""
+
+    def __init__(self, robot_keypoints: tuple[str, ...], weights: np.ndarray, config: OptimizerConfig):
+        self.config = config
+        self.kinematics = KeypointJacobian(robot_keypoints)
+        self.weights = np.asarray(weights, dtype=np.float64)
+        self.limits = joint_limits()
+        self.evaluations = 0
+
+    def _evaluate(self, a, targets, w3, previous, lam) -> tuple[float, np.ndarray, np.ndarray]:
+        """Objective, flat residuals (3K,) and Jacobian (3K, 23) at a."""
+        self.evaluations += 1
+        p, jac = self.kinematics(a)
+        residual = (p - targets).reshape(-1)
+        delta = a - previous
+        cost = 0.5 * float((w3 * residual) @ residual) + lam * float(delta @ delta)
+        return cost, residual, jac.reshape(-1, NUM_JOINTS).copy()
+
+    def solve(
+        self,
+        targets: np.ndarray,
+        previous: np.ndarray,
+        warm_start: np.ndarray,
+        smoothness: float | None = None,
+        initial: bool = False,
+        weights: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """argmin_a of Eq. 1 for targets (K, 3), φ = `previous`, starting at `warm_start`;
+        `weights` (K,) replace the configured ones for this step (e.g. contact-dependent)."""
+        cfg = self.config
+        lam = cfg.smoothness if smoothness is None else smoothness
+        w3 = np.repeat(self.weights if weights is None else np.asarray(weights, dtype=np.float64), 3)
+        lo, hi = self.limits[:, 0], self.limits[:, 1]
+        a = np.clip(warm_start, lo, hi)
+        cost, residual, jac = self._evaluate(a, targets, w3, previous, lam)
+        mu = cfg.damping
+        for _ in range(cfg.init_max_iterations if initial else cfg.max_iterations):
+            weighted = jac * w3[:, None]
+            grad = weighted.T @ residual + 2.0 * lam * (a - previous)
+            hess = jac.T @ weighted
+            free = ~(((a <= lo) & (grad > 0)) | ((a >= hi) & (grad < 0)))
+            if not free.all():
+                hess, grad = hess[np.ix_(free, free)], grad[free]
+            diagonal = np.diag_indices(len(grad))
+            hess[diagonal] += 2.0 * lam
+            while True:
+                damped = hess.copy()
+                damped[diagonal] += mu
+                _, step, info = dposv(damped, -grad)
+                candidate = a.copy()
+                candidate[free] += step
+                np.clip(candidate, lo, hi, out=candidate)
+                new_cost, new_residual, new_jac = self._evaluate(candidate, targets, w3, previous, lam)
+                if (info == 0 and new_cost <= cost) or mu > 1e3:
+                    break
+                mu *= 10.0
+            if new_cost > cost:
+                break
+            moved, decrease = float(np.abs(candidate - a).max()), cost - new_cost
+            a, cost, residual, jac, mu = candidate, new_cost, new_residual, new_jac, max(0.3 * mu, 1e-12)
+            if decrease <= cfg.ftol_rel * cost or moved <= cfg.xtol_abs:
+                break
+        return a
+
+
 class KeypointObjective:
-    """Positions, objective and gradient of the weighted keypoint term for targets x (K, 3)."""
+    """Objective and gradient of the weighted keypoint term with pinocchio (the NLopt solver's f).
+
+    The gradient comes from one `computeJointJacobians` pass: for a point p on joint chain S,
+    ∂p/∂a_j = v_j + ω_j × p (world-frame joint twists), so it contracts residuals against the
+    twists without ever forming the (K, 3, 23) Jacobian.
+    """
 
     def __init__(self, robot_keypoints: tuple[str, ...], weights: np.ndarray):
         self.kinematics = RobotKinematics(robot_keypoints)
@@ -50,13 +183,15 @@ class KeypointObjective:
     def positions(self, q: np.ndarray) -> np.ndarray:
         return self.kinematics.positions(q)
 
-    def value_and_grad(self, q: np.ndarray, targets: np.ndarray) -> tuple[float, np.ndarray]:
+    def value_and_grad(
+        self, q: np.ndarray, targets: np.ndarray, weights: np.ndarray | None = None
+    ) -> tuple[float, np.ndarray]:
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
         oMf = self.data.oMf
         p = np.array([oMf[f].translation for f in self.kinematics.frame_ids])
         d = p - targets
-        r = self.weights * d  # weighted residuals (K, 3)
+        r = (self.weights if weights is None else weights[:, None]) * d  # weighted residuals (K, 3)
         # g_j = Σ_k mask_kj (v_j · r_k + ω_j · (p_k × r_k)): sum over keypoints first, then one
         # (nv, 3) dot per joint. J is (6, nv): linear then angular, world frame at the origin.
         twists = self.data.J
@@ -72,8 +207,8 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.column_stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
-class StepOptimizer:
-    """Solves Eq. 1 for one control step, warm-started from the previous step's solution."""
+class NloptLBFGS:
+    """Eq. 1 with NLopt L-BFGS and a fixed evaluation budget (the paper's solver; the reference)."""
 
     def __init__(self, robot_keypoints: tuple[str, ...], weights: np.ndarray, config: OptimizerConfig):
         self.config = config
@@ -97,16 +232,17 @@ class StepOptimizer:
         previous: np.ndarray,
         warm_start: np.ndarray,
         smoothness: float | None = None,
-        max_evals: int | None = None,
+        initial: bool = False,
+        weights: np.ndarray | None = None,
     ) -> np.ndarray:
-        """argmin_a of Eq. 1 for targets (K, 3), φ = `previous`, starting the search at `warm_start`."""
+        """Same contract as `LevenbergMarquardt.solve`."""
         lam = self.config.smoothness if smoothness is None else smoothness
-        opt = self._opts[max_evals or self.config.max_evals]
+        opt = self._opts[self.config.init_max_evals if initial else self.config.max_evals]
         best = [np.inf, np.clip(warm_start, self.limits[:, 0], self.limits[:, 1])]
 
         def f(a: np.ndarray, grad: np.ndarray) -> float:
             self.evaluations += 1
-            value, g = self.objective.value_and_grad(a, targets)
+            value, g = self.objective.value_and_grad(a, targets, weights)
             delta = a - previous
             value += lam * float(delta @ delta)
             if grad.size:
@@ -120,3 +256,12 @@ class StepOptimizer:
         with contextlib.suppress(nlopt.RoundoffLimited):
             opt.optimize(best[1].copy())
         return best[1]
+
+
+def make_optimizer(
+    robot_keypoints: tuple[str, ...], weights: np.ndarray, config: OptimizerConfig
+) -> LevenbergMarquardt | NloptLBFGS:
+    if config.solver not in SOLVERS:
+        raise ValueError(f"optimizer.solver must be one of {SOLVERS}, got {config.solver!r}")
+    solver = LevenbergMarquardt if config.solver == "lm" else NloptLBFGS
+    return solver(robot_keypoints, weights, config)

@@ -19,7 +19,7 @@ import numpy as np
 
 from lerobot_hop.retarget.attempt import AttemptResult
 
-ARRAYS = ("states", "actions", "errors", "pointclouds")
+ARRAYS = ("states", "actions", "errors", "pointclouds", "contacts")
 
 
 @dataclass(frozen=True)

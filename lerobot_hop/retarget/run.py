@@ -30,6 +30,7 @@ from tqdm import tqdm
 from lerobot_hop.retarget.attempt import RetargetConfig
 from lerobot_hop.retarget.backends import RayConfig, run_tasks
 from lerobot_hop.retarget.clips import ClipsConfig, clip_refs
+from lerobot_hop.retarget.contact import ContactTrace, contact_summary, describe
 from lerobot_hop.retarget.results import Chunk, ChunkResult, load_result, write_atomic
 from lerobot_hop.retarget.summary import summarize, write_report
 
@@ -135,9 +136,15 @@ def collect(chunks: list[Chunk], results_dir: Path) -> tuple[pd.DataFrame, dict[
 
 
 def episodes(
-    config: RetargetJobConfig, chunks: list[Chunk], results_dir: Path, failed: set[int], errors: list
+    config: RetargetJobConfig,
+    chunks: list[Chunk],
+    results_dir: Path,
+    failed: set[int],
+    errors: list,
+    contacts: list[ContactTrace],
 ):
-    """Kept attempts as export Episodes, in (clip, attempt) order; collects their tracking errors."""
+    """Kept attempts as export Episodes, in (clip, attempt) order; collects their tracking errors
+    and contact traces."""
     from lerobot_hop.datasets.export import Episode
 
     cap = config.max_episodes_per_clip
@@ -151,6 +158,7 @@ def episodes(
                 break
             per_clip[chunk.clip_index] += 1
             errors.append(a.errors)
+            contacts.append(ContactTrace.from_arrays(a.contacts))
             m, source = a.metrics, result.source
             yield Episode(
                 states=a.states,
@@ -188,20 +196,33 @@ def run(config: RetargetJobConfig) -> int:
         print(f"clip {index} ({clip_id}) skipped: {error}", file=sys.stderr)
 
     kept_errors: list[np.ndarray] = []
+    kept_contacts: list[ContactTrace] = []
     dataset_root = out / "dataset"
+    prune = config.retarget.prune
+    kept_rule = (
+        f"kept when every fingertip stays within {prune.max_error * 100:.0f} cm of its target (the rest "
+        f"of the hand within {prune.max_hand_error * 100:.0f} cm), the robot never touches the table or "
+        "floor"
+    )
+    if prune.min_contact_preserved is not None:
+        kept_rule += f" and keeps at least {prune.min_contact_preserved:.0%} of the human's contact frames"
     description = (
         f"Retargeted by lerobot-hop (HOP, CoRL 2024) from {config.clips.source} hand-object clips onto an "
-        f"xArm7 + Allegro hand in MuJoCo: {config.attempts} attempts per clip, kept when every keypoint "
-        f"stays within {config.retarget.prune.max_error * 100:.0f} cm and the robot never touches the "
-        f"table or floor. Provenance per episode: {PROVENANCE_FILE}; every attempt: {ATTEMPTS_FILE}."
+        f"xArm7 + Allegro hand in MuJoCo: {config.attempts} attempts per clip, {kept_rule}. "
+        f"Provenance per episode: {PROVENANCE_FILE}; every attempt: {ATTEMPTS_FILE}."
     )
+
+    def card() -> str:  # the fidelity sentence needs every exported episode
+        contacts = contact_summary(ContactTrace.concatenate(kept_contacts), config.retarget.contact)
+        return f"{description} {describe(contacts)}"
+
     try:
         write_dataset(
-            episodes(config, chunks, results_dir, set(clip_errors), kept_errors),
+            episodes(config, chunks, results_dir, set(clip_errors), kept_errors, kept_contacts),
             dataset_root,
             config.repo_id,
             attempts=attempts,
-            description=description,
+            description=card,
         )
         exported = True
     except ValueError as error:
@@ -210,7 +231,10 @@ def run(config: RetargetJobConfig) -> int:
         exported = False
 
     errors = np.concatenate(kept_errors) if kept_errors else np.zeros((0,))
-    summary = summarize(attempts, clip_errors, len(refs), errors, config.retarget.prune.max_error)
+    contacts = ContactTrace.concatenate(kept_contacts)
+    summary = summarize(
+        attempts, clip_errors, len(refs), errors, prune.max_error, contacts, config.retarget.contact
+    )
     status = EXIT_NOTHING if not exported else EXIT_PARTIAL if clip_errors else EXIT_OK
     summary.update(
         status={EXIT_OK: "success", EXIT_PARTIAL: "partial", EXIT_NOTHING: "failed"}[status],
@@ -220,12 +244,14 @@ def run(config: RetargetJobConfig) -> int:
         repo_id=config.repo_id,
         elapsed_s=time.perf_counter() - start,
     )
-    paths = write_report(summary, attempts, errors, out)
+    paths = write_report(summary, attempts, errors, contacts, out)
     if exported and config.push_to_hub:
-        push_dataset(dataset_root, config.repo_id, private=config.private, description=description)
+        push_dataset(dataset_root, config.repo_id, private=config.private, description=card())
+    preserved = summary["contact_preserved"]["overall"]
     print(
         f"{summary['status']}: kept {summary['kept']}/{summary['attempts']} attempts "
         f"({summary['keep_rate']:.0%}) from {summary['clips_retargeted']}/{len(refs)} clips; "
+        f"contact frames preserved: {'n/a' if preserved is None else f'{preserved:.0%}'}; "
         f"dataset: {summary['dataset']}; summary: {paths[0]}"
     )
     return status

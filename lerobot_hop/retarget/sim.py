@@ -28,6 +28,7 @@ from lerobot_hop.robot import (
 )
 
 OBJECT_BODY = "object"
+TIP_PENETRATION_RANGE = 0.05  # m: mj_geomDistance search radius (only depths matter here)
 
 
 @dataclass
@@ -66,6 +67,7 @@ class RetargetScene:
         robot_keypoints: tuple[str, ...],
         scene: SceneConfig,
         config: SimConfig,
+        tips: tuple[str, ...] = (),
     ):
         self.config = config
         spec = scene_spec(replace(scene, walls=tuple(scene.walls) + tuple(config.walls)))
@@ -94,6 +96,11 @@ class RetargetScene:
         self.ctrl_range = self.model.actuator_ctrlrange[self.act_idx]
         self.mocap_id = int(self.model.body(OBJECT_BODY).mocapid[0])
         self.site_ids = np.array([self.model.site(site_name(k)).id for k in robot_keypoints])
+        # Fingertip sites and their collision capsules (geoms named like the tip keypoints).
+        self.tip_site_ids = np.array([self.model.site(site_name(k)).id for k in tips], dtype=int)
+        self.tip_geom_ids = [self.model.geom(k).id for k in tips]
+        self.object_geom = self.model.geom("object").id
+        self._fromto = np.zeros(6)
         self.robot_geoms = robot_geom_ids(self.model)
         named = scene_geom_ids(self.model)
         self.forbidden = {
@@ -149,6 +156,20 @@ class RetargetScene:
     @property
     def joint_state(self) -> np.ndarray:
         return self.data.qpos[self.qpos_idx].copy()
+
+    @property
+    def tip_positions(self) -> np.ndarray:
+        """(F, 3) fingertip site positions in the current state."""
+        return self.data.site_xpos[self.tip_site_ids].copy()
+
+    def tip_penetration(self) -> np.ndarray:
+        """(F,) depth of each fingertip's collision capsule inside the object hull (0 outside),
+        MuJoCo's signed geom distance in the current state."""
+        m, d, obj, fromto = self.model, self.data, self.object_geom, self._fromto
+        dist = [
+            mujoco.mj_geomDistance(m, d, g, obj, TIP_PENETRATION_RANGE, fromto) for g in self.tip_geom_ids
+        ]
+        return np.maximum(0.0, -np.array(dist))
 
     @property
     def keypoints(self) -> np.ndarray:

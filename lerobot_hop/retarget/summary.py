@@ -1,4 +1,5 @@
-"""A job's report: summary JSON and two plots (tracking-error histogram, keep rate per clip)."""
+"""A job's report: summary JSON and three plots (tracking-error histogram, keep rate per clip,
+interaction fidelity: contact frames preserved per finger and the robot tip distance during contact)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from lerobot_hop.retarget.contact import FINGERS, ContactConfig, ContactTrace, contact_summary
+
 
 def summarize(
     attempts: pd.DataFrame,
@@ -16,9 +19,12 @@ def summarize(
     num_clips: int,
     kept_errors: np.ndarray,
     max_error: float,
+    kept_contacts: ContactTrace,
+    contact: ContactConfig,
 ) -> dict:
     """attempts: one row per attempt (all clips that ran); clip_errors: clip index -> (id, error);
-    kept_errors: every per-keypoint, per-step tracking error of the exported episodes (m)."""
+    kept_errors: every fingertip, per-step tracking error of the exported episodes (m);
+    kept_contacts: their contact traces, concatenated (the interaction-fidelity keys)."""
     kept = int(attempts["kept"].sum()) if len(attempts) else 0
     per_clip = []
     for index, group in attempts.groupby("clip_index") if len(attempts) else []:
@@ -49,19 +55,27 @@ def summarize(
             "p95": float(np.percentile(errors, 95)) if errors.size else None,
             "max": float(errors.max()) if errors.size else None,
         },
+        **contact_summary(kept_contacts, contact),
         "per_clip": per_clip,
     }
 
 
-def write_report(summary: dict, attempts: pd.DataFrame, kept_errors: np.ndarray, out: Path) -> list[Path]:
-    """summary.json, tracking_error_hist.png, keep_rate_per_clip.png in `out`."""
+def write_report(
+    summary: dict, attempts: pd.DataFrame, kept_errors: np.ndarray, kept_contacts: ContactTrace, out: Path
+) -> list[Path]:
+    """summary.json, tracking_error_hist.png, keep_rate_per_clip.png, contact_preserved.png in `out`."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     out.mkdir(parents=True, exist_ok=True)
-    paths = [out / "summary.json", out / "tracking_error_hist.png", out / "keep_rate_per_clip.png"]
+    paths = [
+        out / "summary.json",
+        out / "tracking_error_hist.png",
+        out / "keep_rate_per_clip.png",
+        out / "contact_preserved.png",
+    ]
     paths[0].write_text(json.dumps(summary, indent=2))
 
     fig, ax = plt.subplots(figsize=(6, 3.5))
@@ -89,5 +103,25 @@ def write_report(summary: dict, attempts: pd.DataFrame, kept_errors: np.ndarray,
     ax.set_title(f"kept {summary['kept']} / {summary['attempts']} attempts")
     fig.tight_layout()
     fig.savefig(paths[2], dpi=110)
+    plt.close(fig)
+
+    fig, (bars, hist) = plt.subplots(1, 2, figsize=(9, 3.5))
+    names = ["overall", *FINGERS]
+    shares = [summary["contact_preserved"][n] for n in names]
+    bars.bar(names, [np.nan if s is None else s for s in shares])
+    for i, n in enumerate(names):
+        bars.text(i, 0.02, f"{summary['contact_frames'][n]} fr", ha="center", fontsize=7, color="w")
+    bars.set_ylim(0, 1)
+    bars.set_ylabel("human contact frames preserved")
+    bars.set_title("kept episodes", fontsize=9)
+    touching = kept_contacts.human_distance < summary["human_threshold_m"]
+    if touching.any():
+        hist.hist(kept_contacts.robot_distance[touching] * 100, bins=40, alpha=0.7, label="robot tip")
+        hist.hist(kept_contacts.human_distance[touching] * 100, bins=40, alpha=0.5, label="human tip")
+    hist.axvline(summary["robot_threshold_m"] * 100, color="k", ls="--", label="preserved below")
+    hist.set_xlabel("tip distance to the object during human contact (cm)")
+    hist.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(paths[3], dpi=110)
     plt.close(fig)
     return paths

@@ -17,8 +17,10 @@ ring 13-16; little 17-20). The Allegro hand has three fingers and a thumb, so th
     8  index tip kp_ff_tip
 
 `kp_palm` (centre of the palm's front face) has no human counterpart; task code uses it.
-The robot hand is about 1.5-1.8x a human hand from knuckle to fingertip, so retargeting scales
-human finger vectors (see lerobot_hop.retarget) rather than matching raw positions.
+`kp_forearm` (the arm's joint-6 housing, on link6) has none either; retargeting uses it to keep
+the wrist housing above the hand, clear of the table.
+The robot hand is about 1.5-1.8x a human hand from knuckle to fingertip, so retargeting matches
+the fingertips and lets the bigger palm sit farther back (see lerobot_hop.retarget.mapping).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ HUMAN_TO_ROBOT: dict[int, str] = {
     13: "rf_mcp", 14: "rf_pip", 15: "rf_dip", 16: "rf_tip",
 }  # fmt: skip
 
-ROBOT_KEYPOINTS: tuple[str, ...] = ("palm", *HUMAN_TO_ROBOT.values())
+ROBOT_KEYPOINTS: tuple[str, ...] = ("palm", "forearm", *HUMAN_TO_ROBOT.values())
 FINGERTIPS: tuple[str, ...] = ("ff_tip", "mf_tip", "rf_tip", "th_tip")
 
 

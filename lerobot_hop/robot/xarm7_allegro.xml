@@ -128,6 +128,7 @@
                             diaginertia="0.00245421 0.00221646 0.00107273"/>
                   <joint name="joint6" class="arm_s" range="-1.69297 3.14159"/>
                   <geom name="link6_wrist" type="capsule" fromto="0 0 -0.035 0 0 0.035" size="0.042"/>
+                  <site name="kp_forearm"/>
                   <geom name="link6_offset" type="capsule" fromto="0.02 0 0 0.076 0 0" size="0.04"/>
                   <geom name="link6_flange_column" type="capsule" fromto="0.076 0 0 0.076 0.045 0" size="0.04"/>
                   <body name="link7" pos="0.076 0.097 0" quat="1 -1 0 0" gravcomp="1">

@@ -1,8 +1,9 @@
 """Known-answer clips: a smooth robot joint trajectory, its FK keypoints turned into a human-sized
 hand by the inverse of the mapping (`humanize`), and a small ball the hand reaches over.
 
-With `MappingConfig(bone_scale=1)` the targets are exactly the robot's own keypoints along the
-trajectory, so any tracking error is the optimiser's or the simulator's.
+With the `fingertips="robot_hand"` mapping (`test_engine.ROBOT_HAND`) the targets are exactly the
+robot's own keypoints along the trajectory, so any tracking error is the optimiser's or the
+simulator's.
 """
 
 from __future__ import annotations

@@ -7,14 +7,16 @@ import pytest
 from retarget_motion import motion_clip, robot_motion
 
 from lerobot_hop.retarget.attempt import ClipRetargeter, PruneConfig, RetargetConfig, prepare_clip
-from lerobot_hop.retarget.mapping import HandMapping, MappingConfig
+from lerobot_hop.retarget.mapping import HandMapping, MappingConfig, robot_hand_weights
 from lerobot_hop.retarget.optimizer import KeypointObjective, OptimizerConfig
 from lerobot_hop.retarget.randomize import attempt_seed
 from lerobot_hop.retarget.sim import SimConfig
 from lerobot_hop.robot import Box, home_qpos
 
-# Known-answer clips are made at 20 Hz from robot motion: replay them at their own speed.
-CONFIG = RetargetConfig(time_scale=1.0)
+# Known-answer clips are made at 20 Hz from robot motion: replay them at their own speed, with
+# the mapping whose targets are then exactly the robot's keypoints (see retarget_motion).
+ROBOT_HAND = MappingConfig(fingertips="robot_hand", weights=robot_hand_weights(), forearm_weight=0.0)
+CONFIG = RetargetConfig(time_scale=1.0, mapping=ROBOT_HAND)
 
 
 def run_attempts(clip, config=CONFIG, n=1, seed=0):
@@ -52,7 +54,7 @@ def test_tracks_reachable_motion_within_a_centimetre():
 
 def test_smoothness_term_lowers_jerk():
     clip = motion_clip(robot_motion(60), keypoint_noise=0.001, seed=3)
-    raw = replace(CONFIG, mapping=MappingConfig(smoothing=0.0))  # let the keypoint noise through
+    raw = replace(CONFIG, mapping=replace(ROBOT_HAND, smoothing=0.0))  # let the keypoint noise through
     jerks = {}
     for lam in (0.0, OptimizerConfig().smoothness):
         config = replace(raw, optimizer=OptimizerConfig(smoothness=lam), prune=PruneConfig(max_error=1.0))
@@ -71,7 +73,9 @@ def test_hand_leaving_the_workspace_is_pruned():
 def test_table_collision_is_detected_and_pruned():
     q = robot_motion(40)
     clip = motion_clip(q, drift=(0.0, 0.0, -0.14))  # fingertips end ~4 cm below the table top
-    config = replace(CONFIG, table_clearance=-1.0)  # do not lift targets out of the table
+    config = replace(
+        CONFIG, table_clearance=-1.0, palm_clearance=-1.0
+    )  # do not lift targets out of the table
     (result,) = run_attempts(clip, config)
     assert result.metrics["reason"].startswith("contact:") and "table" in result.metrics["reason"]
     assert result.metrics["fail_step"] > 5
