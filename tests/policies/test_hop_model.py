@@ -177,3 +177,24 @@ def test_policy_accepts_the_project_feature_contract():
     policy = HOPPolicy(config)
     assert policy.config.object_feature_key == features.POINTCLOUD
     assert len(config.observation_delta_indices) == features.CONTEXT_STEPS
+
+
+def test_pointnet_equals_the_plain_max_pool_in_value_and_gradient():
+    """The encoder moves the last bias and ELU after the max-pool; it must stay mlp(points).amax(-2)."""
+    from lerobot_hop.policies.hop.modeling_hop import PointNetEncoder
+
+    torch.manual_seed(0)
+    encoder = PointNetEncoder([64, 64], 192)
+    torch.nn.init.normal_(encoder.mlp[-2].bias, std=0.5)  # a bias that matters, unlike the zero init
+    points = torch.randn(3, 5, 100, 3)
+    grads = []
+    for fn in (encoder, lambda p: encoder.mlp(p).amax(dim=-2)):
+        encoder.zero_grad()
+        out = fn(points)
+        (out * torch.linspace(-1, 1, out.numel()).view_as(out)).sum().backward()
+        grads.append((out.detach(), [p.grad.clone() for p in encoder.parameters()]))
+    (fast, fast_grads), (plain, plain_grads) = grads
+    torch.testing.assert_close(fast, plain, rtol=1e-5, atol=1e-6)
+    for fast_grad, plain_grad in zip(fast_grads, plain_grads, strict=True):
+        assert plain_grad.abs().max() > 0
+        torch.testing.assert_close(fast_grad, plain_grad, rtol=1e-4, atol=1e-6)

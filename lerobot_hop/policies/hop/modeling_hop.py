@@ -18,7 +18,12 @@ from .configuration_hop import HOPConfig
 
 
 class PointNetEncoder(nn.Module):
-    """Per-point MLP with ELU, then max-pool over points: (..., N, 3) -> (..., d)."""
+    """Per-point MLP with ELU, then max-pool over points: (..., N, 3) -> (..., d).
+
+    Computed as `mlp(points).amax(-2)` is, at less cost: the last ELU is increasing and the last bias
+    is the same for every point, so both move after the max-pool, and the pool's backward is a scatter
+    to each channel's winning point (no ELU, bias or mask over the (..., N, d) scores).
+    """
 
     def __init__(self, hidden_dims: list[int], out_dim: int):
         super().__init__()
@@ -31,7 +36,9 @@ class PointNetEncoder(nn.Module):
         self.mlp = nn.Sequential(*layers)
 
     def forward(self, points: Tensor) -> Tensor:
-        return self.mlp(points).amax(dim=-2)
+        last, activation = self.mlp[-2], self.mlp[-1]
+        scores = F.linear(self.mlp[:-2](points), last.weight)  # (..., N, d), bias left out
+        return activation(scores.max(dim=-2).values + last.bias)
 
 
 class DepthEncoder(nn.Module):
@@ -64,7 +71,11 @@ class CausalSelfAttention(nn.Module):
         b, n, d = x.shape
         q, k, v = self.qkv(x).view(b, n, 3, self.n_heads, d // self.n_heads).permute(2, 0, 3, 1, 4)
         dropout = self.dropout if self.training else 0.0
-        y = F.scaled_dot_product_attention(q, k, v, attn_mask=attn_mask, dropout_p=dropout)
+        # CPU bf16 attention (autocast's choice) is ~5x slower than fp32 here (torch 2.11); no-op on GPU.
+        with torch.autocast("cpu", enabled=False):
+            if x.is_cpu:
+                q, k, v = q.float(), k.float(), v.float()
+            y = F.scaled_dot_product_attention(q, k, v, attn_mask=attn_mask, dropout_p=dropout)
         return self.proj(y.transpose(1, 2).reshape(b, n, d))
 
 
