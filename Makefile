@@ -10,7 +10,7 @@ venv:
 	@bash scripts/bootstrap.sh
 
 demo: venv
-	$(PY) -m lerobot_hop.demo
+	$(PY) -m lerobot_hop.experiment --scale=demo
 
 lint: venv
 	$(VENV)/bin/ruff check .

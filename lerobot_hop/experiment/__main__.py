@@ -1,0 +1,54 @@
+"""`python -m lerobot_hop.experiment [--scale=demo|ci|cpu|paper] [--config_path=FILE] [overrides]`."""
+
+from __future__ import annotations
+
+import shlex
+import sys
+
+import draccus
+
+from lerobot_hop.experiment.config import CONFIGS_DIR, ExperimentConfig
+from lerobot_hop.experiment.plan import build_plan
+from lerobot_hop.experiment.report import write_report
+from lerobot_hop.experiment.units import console, run_units
+
+
+def parse(argv: list[str]) -> ExperimentConfig:
+    """`--scale=X` picks the packaged `configs/X.yaml` (unless `--config_path` is given)."""
+    scale = "demo"
+    rest = []
+    for arg in argv:
+        if arg.startswith("--scale="):
+            scale = arg.split("=", 1)[1]
+        else:
+            rest.append(arg)
+    config_path = None
+    if not any(arg.startswith("--config_path") for arg in rest):
+        config_path = CONFIGS_DIR / f"{scale}.yaml"
+        if not config_path.exists():
+            known = sorted(p.stem for p in CONFIGS_DIR.glob("*.yaml"))
+            raise SystemExit(f"unknown scale {scale!r}: choose from {known} or give --config_path")
+    return draccus.parse(ExperimentConfig, config_path=config_path, args=rest)
+
+
+def main(argv: list[str] | None = None) -> int:
+    cfg = parse(sys.argv[1:] if argv is None else argv)
+    units, runs = build_plan(cfg)
+    if cfg.dry_run:
+        for unit in units:
+            state = "done" if unit.done.exists() else "todo"
+            print(f"[{state}] {unit.name}\n    {shlex.join(unit.command)}")
+        return 0
+    outcomes = run_units(units)
+    results = write_report(cfg, runs)
+    failed = [o for o in outcomes if o.status in ("failed", "blocked")]
+    console.rule("[bold]results")
+    console.print((cfg.output_dir / "results.md").read_text())
+    console.print(f"{len(results['runs'])} evaluations in {cfg.output_dir}/results.json; plots beside it")
+    for outcome in failed:
+        console.print(f"[red]{outcome.status}[/] {outcome.unit.name}: {outcome.detail}")
+    return 2 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

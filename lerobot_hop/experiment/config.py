@@ -1,0 +1,110 @@
+"""What one HOP experiment runs: the corpus, the two priors, the BC arms per task, the evaluation.
+
+A scale (`configs/<scale>.yaml`: demo, ci, cpu, paper) is one of these written down; the command
+line overrides any field (draccus), e.g. `--bc.steps=2000 --device=cuda`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+# BC arms (paper §5, real-robot table): the prior finetuned, the same network from scratch, the
+# hand-only prior finetuned (its object encoder starts untrained), and LeRobot's diffusion policy.
+ARMS = ("hop_pretrained", "hop_scratch", "hand_only_pretrained", "diffusion")
+PRIOR_OF_ARM = {"hop_pretrained": "hop", "hand_only_pretrained": "hand_only"}
+# Evaluation conditions: the training distribution, a weight-equal force on the held object, and
+# eight unseen YCB objects (the last two only exist for the object tasks).
+CONDITIONS = ("nominal", "disturbance", "held_out")
+OBJECT_TASKS = ("hop_grasp_lift", "hop_lift_throw")
+CONFIGS_DIR = Path(__file__).parent / "configs"
+
+
+@dataclass
+class CorpusConfig:
+    """The pretraining corpus: synthetic clips retargeted by `hop-retarget`."""
+
+    num_clips: int = 16
+    attempts: int = 4
+    chunk_size: int = 2
+
+
+@dataclass
+class TrainingConfig:
+    """One lerobot-train budget; the same numbers apply to every arm that uses it."""
+
+    steps: int = 300
+    batch_size: int = 32
+    save_freq: int | None = None  # None: only the final checkpoint
+    log_freq: int = 50
+    num_workers: int = 0
+    # hop's optimiser (diffusion keeps LeRobot's own preset: AdamW 1e-4, cosine with warmup)
+    lr: float = 1e-4
+    scheduler: str = "constant"  # or "cosine"
+
+
+@dataclass
+class DiffusionArmConfig:
+    """LeRobot's diffusion policy, sized for a CPU (its 266M-parameter default is ~12 s a step here)."""
+
+    down_dims: list[int] = field(default_factory=lambda: [64, 128, 256])
+    n_obs_steps: int = 2
+    horizon: int = 16
+    n_action_steps: int = 8
+    noise_scheduler_type: str = "DDIM"
+    num_inference_steps: int = 10
+
+
+@dataclass
+class TaskRuns:
+    """The grid of BC runs on one task: arm x number of demos x seed, each evaluated per condition."""
+
+    task: str = "hop_grasp_lift"
+    num_demos: list[int] = field(default_factory=lambda: [50])
+    seeds: list[int] = field(default_factory=lambda: [0])
+    arms: list[str] = field(default_factory=lambda: ["hop_pretrained", "hop_scratch"])
+    conditions: list[str] = field(default_factory=lambda: ["nominal"])
+
+
+@dataclass
+class EvalConfig:
+    """lerobot-eval settings, identical for every arm; episodes start at seed `seed` (demos never do)."""
+
+    n_episodes: int = 10
+    batch_size: int = 1
+    seed: int = 1000
+    episode_length: int = 600
+    render_size: int = 256  # lerobot-eval films its first 10 episodes at this size
+
+
+@dataclass
+class ExperimentConfig:
+    scale: str = "demo"
+    output_dir: Path | None = None  # default: outputs/experiment/<scale>
+    device: str = "cpu"  # training and evaluation device (cuda on a GPU machine)
+    corpus: CorpusConfig = field(default_factory=CorpusConfig)
+    pretrain: TrainingConfig = field(default_factory=TrainingConfig)
+    bc: TrainingConfig = field(default_factory=TrainingConfig)
+    diffusion: DiffusionArmConfig = field(default_factory=DiffusionArmConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    tasks: list[TaskRuns] = field(default_factory=lambda: [TaskRuns()])
+    dry_run: bool = False  # print the plan (every command) and stop
+
+    def __post_init__(self) -> None:
+        if self.output_dir is None:
+            self.output_dir = Path("outputs/experiment") / self.scale
+        for runs in self.tasks:
+            unknown_arms = set(runs.arms) - set(ARMS)
+            if unknown_arms:
+                raise ValueError(f"{runs.task}: unknown arms {sorted(unknown_arms)}; choose from {ARMS}")
+            allowed = CONDITIONS if runs.task in OBJECT_TASKS else ("nominal",)
+            unknown_conditions = set(runs.conditions) - set(allowed)
+            if unknown_conditions:
+                unknown = sorted(unknown_conditions)
+                raise ValueError(f"{runs.task}: conditions {unknown} do not apply; choose from {allowed}")
+
+    @property
+    def priors(self) -> list[str]:
+        """The priors some arm finetunes, in a fixed order."""
+        wanted = {PRIOR_OF_ARM[arm] for runs in self.tasks for arm in runs.arms if arm in PRIOR_OF_ARM}
+        return [prior for prior in ("hop", "hand_only") if prior in wanted]

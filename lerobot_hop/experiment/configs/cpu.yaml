@@ -1,0 +1,22 @@
+# The README's results on a 2-core CPU (runnable in parts: finished runs are cached).
+scale: cpu
+corpus: {num_clips: 64, attempts: 16, chunk_size: 4}
+pretrain: {steps: 4000, batch_size: 64, log_freq: 100, lr: 3.0e-4, scheduler: cosine}
+bc: {steps: 2000, batch_size: 64, log_freq: 100, lr: 3.0e-4, scheduler: cosine}
+eval: {n_episodes: 20, batch_size: 1, render_size: 128}
+tasks:
+  - task: hop_grasp_lift
+    num_demos: [10, 50]
+    seeds: [0, 1, 2]
+    arms: [hop_pretrained, hop_scratch, hand_only_pretrained, diffusion]
+    conditions: [nominal, disturbance, held_out]
+  - task: hop_lift_throw
+    num_demos: [50]
+    seeds: [0]
+    arms: [hop_pretrained, hop_scratch, diffusion]
+    conditions: [nominal]
+  - task: hop_open_cabinet
+    num_demos: [50]
+    seeds: [0]
+    arms: [hop_pretrained, hop_scratch, diffusion]
+    conditions: [nominal]

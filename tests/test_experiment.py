@@ -1,0 +1,135 @@
+"""The experiment command: cached units, the plan's fairness rules, and the `ci` scale end to end."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from lerobot_hop.experiment.__main__ import parse
+from lerobot_hop.experiment.config import ExperimentConfig, TaskRuns
+from lerobot_hop.experiment.plan import build_plan
+from lerobot_hop.experiment.report import loss_curve
+from lerobot_hop.experiment.units import Unit, run_unit
+
+# like lerobot-train: refuses an existing output directory, then writes its output
+WRITE = "import pathlib, sys; out = pathlib.Path(sys.argv[1]); out.mkdir(); (out / 'out').write_text('ok')"
+
+
+def writer(tmp_path: Path, name: str = "train", resumes: bool = False, needs: tuple[Unit, ...] = ()) -> Unit:
+    out = tmp_path / name
+    return Unit(name, [sys.executable, "-c", WRITE, str(out)], out, needs=needs, resumes=resumes)
+
+
+def test_an_interrupted_unit_is_cleared_and_rerun(tmp_path):
+    unit = writer(tmp_path)
+    unit.workdir.mkdir()  # what a killed run left
+    (unit.workdir / "partial").write_text("")
+    assert run_unit(unit).status == "ran"
+    assert (unit.workdir / "out").read_text() == "ok"
+    assert not (unit.workdir / "partial").exists()
+    assert json.loads(unit.done.read_text())["exit_code"] == 0
+    assert unit.log.read_text().startswith("$ ")
+
+
+def test_a_finished_unit_is_skipped(tmp_path):
+    unit = writer(tmp_path)
+    assert run_unit(unit).status == "ran"
+    (unit.workdir / "out").write_text("earlier")
+    assert run_unit(unit).status == "done"
+    assert (unit.workdir / "out").read_text() == "earlier"
+
+
+def test_a_failed_unit_blocks_only_its_dependants(tmp_path):
+    broken = writer(tmp_path, "broken", resumes=True)  # resumes: the leftover dir stays, mkdir fails
+    broken.workdir.mkdir()
+    dependant = writer(tmp_path, "eval", needs=(broken,))
+    independent = writer(tmp_path, "other")
+    assert run_unit(broken).status == "failed"
+    assert not broken.done.exists()
+    assert run_unit(dependant).status == "blocked"
+    assert not dependant.workdir.exists()
+    assert run_unit(independent).status == "ran"
+
+
+def flag(command: list[str], name: str) -> str:
+    """The value of `--name=value` in a command."""
+    return next(a.split("=", 1)[1] for a in command if a.startswith(f"--{name}="))
+
+
+def test_arms_share_demos_budget_and_eval_seeds(tmp_path):
+    cfg = parse(["--scale=ci", f"--output_dir={tmp_path}"])
+    units, runs = build_plan(cfg)
+    assert len({u.workdir for u in units}) == len(units)  # every unit has its own folder
+    by_cell: dict[tuple, list] = {}
+    for run in runs:
+        by_cell.setdefault((run.task, run.num_demos, run.seed), []).append(run)
+    for cell_runs in by_cell.values():
+        assert len({r.arm for r in cell_runs}) == len(cfg.tasks[0].arms)
+        for name in ("dataset.root", "steps", "batch_size"):
+            assert len({flag(r.train.command, name) for r in cell_runs}) == 1, name
+        eval_seeds = {flag(u.command, "seed") for r in cell_runs for u in r.evals.values()}
+        assert eval_seeds == {str(cfg.eval.seed)}
+
+
+def test_demo_seeds_never_overlap_evaluation_seeds(tmp_path):
+    cfg = parse(["--scale=cpu", f"--output_dir={tmp_path}"])
+    units, _ = build_plan(cfg)
+    evaluated = set(range(cfg.eval.seed, cfg.eval.seed + cfg.eval.n_episodes))
+    for unit in units:
+        if unit.name.startswith("demos"):
+            start, demos = int(flag(unit.command, "seed")), int(flag(unit.command, "num-demos"))
+            recorded = range(start, start + 3 * demos)  # record's default attempt budget
+            assert not set(recorded) & evaluated, unit.name
+
+
+def test_adding_a_seed_only_adds_units(tmp_path):
+    base = parse(["--scale=ci", f"--output_dir={tmp_path}"])
+    more = parse(["--scale=ci", f"--output_dir={tmp_path}"])
+    more.tasks[0].seeds = [*more.tasks[0].seeds, 7]
+    before = {u.workdir: u.command for u in build_plan(base)[0]}
+    after = {u.workdir: u.command for u in build_plan(more)[0]}
+    assert all(after[w] == c for w, c in before.items())
+    assert len(after) > len(before)
+
+
+def test_unknown_arm_or_condition_is_refused():
+    with pytest.raises(ValueError, match="unknown arms"):
+        ExperimentConfig(tasks=[TaskRuns(arms=["hop_scratch", "resnet"])])
+    with pytest.raises(ValueError, match="do not apply"):
+        ExperimentConfig(tasks=[TaskRuns(task="hop_open_cabinet", conditions=["held_out"])])
+
+
+def test_loss_curve_reads_lerobot_train_logs(tmp_path):
+    log = tmp_path / "train.log"
+    log.write_text(
+        "INFO ot_train.py:641 step:500 smpl:32K ep:146 epch:2.92 loss:0.035 grdn:1.1 lr:2.9e-04\n"
+        "Training: 50%|#####| 999/2000\rINFO ot_train.py:641 step:1K smpl:64K loss:0.021 grdn:0.9\n"
+    )
+    assert loss_curve(log, log_freq=500) == [(500, 0.035), (1000, 0.021)]
+
+
+@pytest.mark.slow
+def test_ci_scale_end_to_end_then_cached(tmp_path):
+    """The real chain at toy size; a second invocation finds every unit done and reruns nothing."""
+    command = [sys.executable, "-m", "lerobot_hop.experiment", "--scale=ci", f"--output_dir={tmp_path}"]
+    first = subprocess.run(command, capture_output=True, text=True, timeout=1200)
+    assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
+    results = json.loads((tmp_path / "results.json").read_text())
+    cfg = parse(["--scale=ci", f"--output_dir={tmp_path}"])
+    expected = {(arm, c) for runs in cfg.tasks for arm in runs.arms for c in runs.conditions}
+    assert {(r["arm"], r["condition"]) for r in results["runs"]} == expected
+    for entry in results["runs"]:
+        assert 0.0 <= entry["success_rate"] <= 1.0
+        assert entry["n_episodes"] == cfg.eval.n_episodes
+        assert entry["final_train_loss"] is not None
+    for png in ("success_vs_demos.png", "conditions.png", "loss_curves.png"):
+        assert (tmp_path / png).stat().st_size > 0
+    units, _ = build_plan(cfg)
+    stamps = {u.done: u.done.stat().st_mtime_ns for u in units}
+    second = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert second.returncode == 0, second.stdout[-3000:]
+    assert {u.done: u.done.stat().st_mtime_ns for u in units} == stamps
