@@ -215,6 +215,17 @@ class HopTaskEnv(gym.Env, abc.ABC):
     def fingertip_positions(self) -> np.ndarray:
         return self.data.site_xpos[self._tip_sites].copy()
 
+    def privileged_state(self) -> np.ndarray:
+        """Simulator state an RL critic may see (never a policy input): joint positions and
+        velocities, palm and fingertip positions, then the task's own state (`_task_state`)."""
+        robot = [self.joint_positions(), self.data.qvel[self._dof_idx], self.palm_position()]
+        state = np.concatenate([*robot, self.fingertip_positions().ravel(), self._task_state()])
+        return state.astype(np.float32)
+
+    def _task_state(self) -> np.ndarray:
+        """The task's part of `privileged_state` (object or drawer pose and velocity, goal offsets)."""
+        return np.zeros(0)
+
     def _observation(self) -> dict[str, np.ndarray]:
         space = self.observation_space[ENV_AGENT_POS]
         points = self.point_cloud().astype(np.float32)

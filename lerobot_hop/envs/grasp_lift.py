@@ -83,6 +83,7 @@ class GraspLiftEnv(HopTaskEnv):
         self.object_geoms = collision_geoms(self.model)
         self.table_geoms = np.array([self.model.geom("table").id])
         self._object_qpos = self.model.joint("object_joint").qposadr[0]
+        self._object_dof = self.model.joint("object_joint").dofadr[0]
         self.points_body = self.object_body
         self.geometry = object_geometry(self.variant)
         self._points = self.geometry.surface_points(NUM_POINTS)
@@ -128,6 +129,14 @@ class GraspLiftEnv(HopTaskEnv):
         if self.config.disturbance and self.is_held():
             force = self.object_mass * GRAVITY * self.disturbance_direction
         self.data.xfrc_applied[self.object_body, :3] = force
+
+    def _task_state(self) -> np.ndarray:
+        """Object centre, orientation, velocity, offset to the goal, and lift so far."""
+        centre = self.object_centre()
+        quat = self.data.qpos[self._object_qpos + 3 : self._object_qpos + 7]
+        velocity = self.data.qvel[self._object_dof : self._object_dof + 6]
+        lift = centre[2] - (self.initial_centre_z or centre[2])
+        return np.concatenate([centre, quat, velocity, self.goal - centre, [lift]])
 
     # --- reward -------------------------------------------------------------------------------
 

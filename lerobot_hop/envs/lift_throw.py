@@ -103,6 +103,5 @@ class LiftThrowEnv(GraspLiftEnv):
         }
         return terms, resting
 
-    def _on_activate(self) -> None:
-        super()._on_activate()
-        self._object_dof = self.model.joint("object_joint").dofadr[0]
+    def _task_state(self) -> np.ndarray:
+        return np.concatenate([super()._task_state(), self.bucket_centre - self.object_centre()])

@@ -166,6 +166,7 @@ class OpenCabinetEnv(HopTaskEnv):
         self.drawer_body = self.model.body("drawer").id
         self.cabinet_body = self.model.body("cabinet").id
         self._slide_qpos = self.model.joint("drawer_slide").qposadr[0]
+        self._slide_dof = self.model.joint("drawer_slide").dofadr[0]
         self.points_body = self.drawer_body
 
     def _local_points(self) -> np.ndarray:
@@ -183,6 +184,11 @@ class OpenCabinetEnv(HopTaskEnv):
     def handle_position(self) -> np.ndarray:
         rotation = self.data.xmat[self.drawer_body].reshape(3, 3)
         return self.data.xpos[self.drawer_body] + rotation @ handle_local(self.config)
+
+    def _task_state(self) -> np.ndarray:
+        """Drawer opening and its speed, and the handle's position."""
+        speed = self.data.qvel[self._slide_dof]
+        return np.concatenate([[self.drawer_opening(), speed], self.handle_position()])
 
     def _evaluate(self) -> StepResult:
         cfg = self.config
