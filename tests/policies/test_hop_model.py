@@ -198,3 +198,24 @@ def test_pointnet_equals_the_plain_max_pool_in_value_and_gradient():
     for fast_grad, plain_grad in zip(fast_grads, plain_grads, strict=True):
         assert plain_grad.abs().max() > 0
         torch.testing.assert_close(fast_grad, plain_grad, rtol=1e-4, atol=1e-6)
+
+
+def test_select_action_equals_the_full_window_recomputation(monkeypatch):
+    """Cached step tokens + last-token decoding give the actions that select_action gave when it
+    re-encoded the whole left-padded, masked 16-step window with the plain PointNet every call."""
+    from lerobot_hop.policies.hop.modeling_hop import PointNetEncoder
+
+    policy = make_policy()
+    episode = random_batch(batch_size=2, steps=24, seed=3)
+    keys = ("observation.state", "observation.pointcloud")
+    cached = torch.stack([policy.select_action({k: episode[k][:, i] for k in keys}) for i in range(24)], 1)
+
+    monkeypatch.setattr(PointNetEncoder, "forward", lambda self, points: self.mlp(points).amax(dim=-2))
+    for i in range(24):
+        start = max(0, i - 15)
+        n_pad = 16 - (i + 1 - start)
+        window = {k: episode[k][:, start : i + 1] for k in keys}
+        window = {k: torch.cat([v[:, :1]] * n_pad + [v], dim=1) for k, v in window.items()}
+        is_pad = (torch.arange(16) < n_pad).expand(2, 16)
+        full, _ = policy.model(window["observation.state"], window["observation.pointcloud"], is_pad=is_pad)
+        torch.testing.assert_close(cached[:, i], full[:, -1], rtol=1e-4, atol=1e-5)

@@ -67,16 +67,24 @@ class CausalSelfAttention(nn.Module):
         self.proj = nn.Linear(dim, dim)
         self.dropout = dropout
 
-    def forward(self, x: Tensor, attn_mask: Tensor) -> Tensor:
+    def forward(self, x: Tensor, attn_mask: Tensor | None, last_only: bool = False) -> Tensor:
+        """Attention under `attn_mask` (B, 1, n, n), or causal where it is None; for the last query
+        alone with `last_only` (it sees every key, so only padding can mask it)."""
         b, n, d = x.shape
         q, k, v = self.qkv(x).view(b, n, 3, self.n_heads, d // self.n_heads).permute(2, 0, 3, 1, 4)
+        causal = attn_mask is None and not last_only
+        if last_only:
+            q = q[:, :, -1:]
+            attn_mask = None if attn_mask is None else attn_mask[..., -1:, :]
         dropout = self.dropout if self.training else 0.0
         # CPU bf16 attention (autocast's choice) is ~5x slower than fp32 here (torch 2.11); no-op on GPU.
         with torch.autocast("cpu", enabled=False):
             if x.is_cpu:
                 q, k, v = q.float(), k.float(), v.float()
-            y = F.scaled_dot_product_attention(q, k, v, attn_mask=attn_mask, dropout_p=dropout)
-        return self.proj(y.transpose(1, 2).reshape(b, n, d))
+            y = F.scaled_dot_product_attention(
+                q, k, v, attn_mask=attn_mask, dropout_p=dropout, is_causal=causal
+            )
+        return self.proj(y.transpose(1, 2).reshape(b, q.shape[2], d))
 
 
 class Block(nn.Module):
@@ -94,8 +102,10 @@ class Block(nn.Module):
             nn.Dropout(dropout),
         )
 
-    def forward(self, x: Tensor, attn_mask: Tensor) -> Tensor:
-        x = x + self.attn(self.ln_1(x), attn_mask)
+    def forward(self, x: Tensor, attn_mask: Tensor | None, last_only: bool = False) -> Tensor:
+        """(B, n, d) -> (B, n, d), or (B, 1, d) for the last token with `last_only`."""
+        attended = self.attn(self.ln_1(x), attn_mask, last_only)
+        x = (x[:, -1:] if last_only else x) + attended
         return x + self.mlp(self.ln_2(x))
 
 
@@ -138,31 +148,47 @@ class HOPTransformer(nn.Module):
             return self.object_mask_token.expand(*obj.shape[:2], -1)
         return self.object_encoder(obj)
 
-    def forward(self, state: Tensor, obj: Tensor, is_pad: Tensor | None = None) -> tuple[Tensor, Tensor]:
-        """Returns (actions (B, T, A), object embeddings (B, T, d)).
+    def embed_steps(self, state: Tensor, obj: Tensor) -> Tensor:
+        """Token pairs (B, T, 2, d) = (proprio, object) of each step, before the time embedding.
+
+        A step's pair depends on that step alone, so closed-loop control computes it once per step.
+        """
+        return torch.stack([self.proprio_proj(state), self.encode_object(obj)], dim=2)
+
+    def decode(self, steps: Tensor, is_pad: Tensor | None = None, last_only: bool = False) -> Tensor:
+        """Actions (B, T, A) from the token pairs of a (B, T) context; (B, 1, A) of the last step alone
+        with `last_only` (the last block then runs for the last token only: what inference needs).
 
         `is_pad` (B, T) marks steps that lie outside the episode: no token attends to them (each
         token still attends to itself, so padded rows stay finite; their outputs are meaningless).
         """
-        b, t, _ = state.shape
+        b, t = steps.shape[:2]
         if t > self.config.n_obs_steps:
             raise ValueError(f"Context of {t} steps exceeds n_obs_steps={self.config.n_obs_steps}.")
-        object_embedding = self.encode_object(obj)
-        time = self.time_embedding[-t:]  # a shorter context is the tail of a full one
-        tokens = torch.stack([self.proprio_proj(state) + time, object_embedding + time], dim=2)
+        # A shorter context is the tail of a full one. The time embedding moves with the window, so
+        # every token changes as it slides: the blocks run on all of them (no KV cache).
+        tokens = steps + self.time_embedding[-t:, None]
         x = self.drop(self.ln_in(tokens.reshape(b, 2 * t, -1)))
 
-        n = 2 * t
-        attn_mask = torch.ones(n, n, dtype=torch.bool, device=x.device).tril()
-        attn_mask = attn_mask.expand(b, 1, n, n)
+        attn_mask = None  # causal
         if is_pad is not None:
+            n = 2 * t
+            causal = torch.ones(n, n, dtype=torch.bool, device=x.device).tril()
             key_ok = (~is_pad).repeat_interleave(2, dim=1)[:, None, None, :]
             eye = torch.eye(n, dtype=torch.bool, device=x.device)
-            attn_mask = (attn_mask & key_ok) | eye
-        for block in self.blocks:
-            x = block(x, attn_mask)
-        object_tokens = self.ln_f(x).view(b, t, 2, -1)[:, :, 1]
-        return self.action_head(object_tokens), object_embedding
+            attn_mask = (causal & key_ok) | eye
+        for i, block in enumerate(self.blocks):
+            x = block(x, attn_mask, last_only and i == len(self.blocks) - 1)
+        # Tokens run p_0, o_0, ..., p_t, o_t: the last one is the last step's object token.
+        object_tokens = self.ln_f(x) if last_only else self.ln_f(x).view(b, t, 2, -1)[:, :, 1]
+        return self.action_head(object_tokens)
+
+    def forward(
+        self, state: Tensor, obj: Tensor, is_pad: Tensor | None = None, last_only: bool = False
+    ) -> tuple[Tensor, Tensor]:
+        """Returns (actions (B, T, A), object embeddings (B, T, d)); see `decode` for the options."""
+        steps = self.embed_steps(state, obj)
+        return self.decode(steps, is_pad, last_only), steps[:, :, 1]
 
 
 class HOPPolicy(PreTrainedPolicy):
@@ -184,10 +210,7 @@ class HOPPolicy(PreTrainedPolicy):
 
     def reset(self) -> None:
         """Forget the observation history; call on every env reset."""
-        self._history: dict[str, deque[Tensor]] = {
-            OBS_STATE: deque(maxlen=self.config.n_obs_steps),
-            self.config.object_feature_key: deque(maxlen=self.config.n_obs_steps),
-        }
+        self._steps: deque[Tensor] = deque(maxlen=self.config.n_obs_steps)  # (B, 1, 2, d) token pairs
 
     def _inputs(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
         state = batch[OBS_STATE]
@@ -222,43 +245,31 @@ class HOPPolicy(PreTrainedPolicy):
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
         """Actions (B, 1, A) at the last step of a (B, T, ...) normalised history batch."""
-        pred, _ = self.model(*self._inputs(batch), is_pad=self._step_is_pad(batch))
-        return pred[:, -1:]
+        pred, _ = self.model(*self._inputs(batch), is_pad=self._step_is_pad(batch), last_only=True)
+        return pred
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
         """Append one normalised observation (B, ...) to the history and return the next action (B, A).
 
-        Until the history holds n_obs_steps observations it is left-padded and the padding masked,
-        exactly as episode starts look in training.
+        The history keeps each step's token pair, so a call encodes one observation, not the window.
+        A short history (an episode start) is the tail of a window, as padded-and-masked episode
+        starts are in training.
         """
-        history = self._history_batch(batch)
-        pred, _ = self.model(*self._inputs(history), is_pad=history[f"{OBS_STATE}_is_pad"])
-        return pred[:, -1]
-
-    def _history_batch(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
-        state = batch[OBS_STATE]
-        obj = batch[self.config.object_feature_key]
-        obj_dims = 2 if self.config.uses_pointcloud else 3
-        if obj.dim() == obj_dims:  # unbatched object observation from a single env
+        state, obj = self._inputs(batch)
+        if obj.dim() == (2 if self.config.uses_pointcloud else 3):  # unbatched, from a single env
             obj = obj.unsqueeze(0)
-        self._history[OBS_STATE].append(state)
-        self._history[self.config.object_feature_key].append(obj)
-        n_real = len(self._history[OBS_STATE])
-        n_pad = self.config.n_obs_steps - n_real
-        out = {}
-        for key, steps in self._history.items():
-            out[key] = torch.stack([steps[0]] * n_pad + list(steps), dim=1)
-        is_pad = torch.zeros(state.shape[0], self.config.n_obs_steps, dtype=torch.bool, device=state.device)
-        is_pad[:, :n_pad] = True
-        out[f"{OBS_STATE}_is_pad"] = is_pad
-        return out
+        self._steps.append(self.model.embed_steps(state[:, None], obj[:, None]))
+        return self.model.decode(torch.cat(list(self._steps), dim=1), last_only=True)[:, -1]
 
     def action_mean_and_embedding(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
         """For a PPO actor/critic: normalised action mean (B, A) and the object embedding (B, d) at the
         last step of a (B, T, ...) normalised history. Gradients flow (detach the embedding for a critic).
         """
         pred, object_embedding = self.model(
-            batch[OBS_STATE], batch[self.config.object_feature_key], is_pad=self._step_is_pad(batch)
+            batch[OBS_STATE],
+            batch[self.config.object_feature_key],
+            is_pad=self._step_is_pad(batch),
+            last_only=True,
         )
         return pred[:, -1], object_embedding[:, -1]
