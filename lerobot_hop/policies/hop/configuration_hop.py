@@ -55,6 +55,11 @@ class HOPConfig(PreTrainedConfig):
     # placeholder, so the prior is trained on proprio history alone.
     mask_object_observation: bool = False
 
+    # Autocast of forward() in training mode: "bf16" runs it in bfloat16 (weights, loss and optimiser
+    # stay fp32; a short run reaches the fp32 loss, tests/policies), "fp32" does not, "auto" is bf16
+    # where the device has bf16 matmul units (CUDA, CPUs with AMX/AVX512-BF16). Inference stays fp32.
+    train_precision: str = "auto"
+
     # Training preset.
     optimizer_lr: float = 1e-4
     optimizer_weight_decay: float = 1e-2
@@ -70,6 +75,8 @@ class HOPConfig(PreTrainedConfig):
             raise ValueError(f"dim_model ({self.dim_model}) must be divisible by n_heads ({self.n_heads}).")
         if self.n_obs_steps < 1:
             raise ValueError(f"n_obs_steps must be >= 1, got {self.n_obs_steps}.")
+        if self.train_precision not in ("auto", "bf16", "fp32"):
+            raise ValueError(f"train_precision must be auto, bf16 or fp32, got {self.train_precision!r}.")
         if self.scheduler not in ("constant", "cosine"):
             raise ValueError(f"scheduler must be 'constant' or 'cosine', got {self.scheduler!r}.")
         if self.normalize_by not in ("dataset", "joint_limits"):

@@ -7,6 +7,7 @@ one forward pass trains every position and the last position gives the next acti
 """
 
 from collections import deque
+from functools import cache
 
 import torch
 import torch.nn.functional as F
@@ -191,6 +192,16 @@ class HOPTransformer(nn.Module):
         return self.decode(steps, is_pad, last_only), steps[:, :, 1]
 
 
+@cache
+def has_fast_bf16(device_type: str) -> bool:
+    """Whether bf16 matmuls run natively (and so faster than fp32) on this kind of device."""
+    if device_type == "cuda":
+        return torch.cuda.is_bf16_supported()
+    if device_type == "cpu":
+        return torch.cpu._is_amx_tile_supported() or torch.cpu._is_avx512_bf16_supported()
+    return False
+
+
 class HOPPolicy(PreTrainedPolicy):
     """HOP's causal transformer prior as a LeRobot policy (pretraining, BC finetuning, PPO actor)."""
 
@@ -232,8 +243,10 @@ class HOPPolicy(PreTrainedPolicy):
     def forward(self, batch: dict[str, Tensor], reduction: str = "mean") -> tuple[Tensor, dict]:
         """L1 loss between predicted and dataset actions at every non-padded step of the context."""
         is_pad = self._step_is_pad(batch)
-        pred, _ = self.model(*self._inputs(batch), is_pad=is_pad)
         target = batch[ACTION]
+        with torch.autocast(target.device.type, torch.bfloat16, enabled=self._bf16_training(target.device)):
+            pred, _ = self.model(*self._inputs(batch), is_pad=is_pad)
+        pred = pred.float()
         valid = torch.ones(target.shape[:2], device=target.device) if is_pad is None else (~is_pad).float()
         per_step = (pred - target).abs().mean(dim=-1) * valid
         per_sample = per_step.sum(dim=1) / valid.sum(dim=1).clamp(min=1)
@@ -241,6 +254,12 @@ class HOPPolicy(PreTrainedPolicy):
             return per_sample, {}
         loss = per_step.sum() / valid.sum().clamp(min=1)
         return loss, {"l1_loss": loss.item()}
+
+    def _bf16_training(self, device: torch.device) -> bool:
+        precision = self.config.train_precision
+        if not self.training or precision == "fp32":
+            return False
+        return precision == "bf16" or has_fast_bf16(device.type)
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
