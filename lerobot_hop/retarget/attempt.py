@@ -1,11 +1,15 @@
 """One retargeting attempt: Eq. 1 per control step with the simulator in the loop, then pruning.
 
+The targets of Eq. 1 are the mapping's (`mapping.py`), with the fingertips moved onto the object
+while the human touches it (the contact term, `contact.py`) and kept clear of the table.
 Step 0 solves the first frame from the randomised initial joint state without the smoothness term
 (restarts from different initial states land in different inverse-kinematics branches) and places
 the robot there at rest. Each later step k solves Eq. 1 with φ = the simulated joint state after
 step k-1, executes the solution for one control step and measures how far the simulated keypoints
-are from the targets. An attempt is pruned at the first step that touches a forbidden geom or
-misses a target by more than `max_error`; with `early_stop` the rest of the clip is not simulated.
+are from the targets and where the fingertips are relative to the object. An attempt is pruned at
+the first step that touches a forbidden geom or misses a target by more than its limit (with
+`early_stop` the rest of the clip is not simulated), or at the end when it kept too few of the
+human's contact frames.
 """
 
 from __future__ import annotations
@@ -41,7 +45,8 @@ class PruneConfig:
     terms of Eq. 1 that the robot's different proportions cannot all meet (the forearm keypoint
     is a preference and is not checked);
     min_contact_preserved: "contact_lost" when the attempt keeps a smaller share of the human's
-    contact frames (`contact.py`; None: off);
+    contact frames (`contact.py`; None: off), decided at the step from which that share can no
+    longer be reached (the human's contact frames are known from the clip);
     early_stop: stop simulating an attempt once it is pruned.
     """
 
@@ -124,6 +129,7 @@ class ClipRetargeter:
         self.mapping = HandMapping(config.mapping)
         self.human_tips = clip.keypoints[:, list(HUMAN_TIPS)]  # raw, for the contact term and measure
         self.surface = SurfaceDistance(clip.object_points)
+        self.human_contact = self.surface(self.human_tips, clip.object_pose) < config.contact.human_threshold
         table = clip.table or Table()
         self.targets = self._targets(clip, table.height)  # (T, K, 3), clip frame
         # Tracking limit per keypoint: fingertips, the other human keypoints, the forearm (none).
@@ -175,22 +181,33 @@ class ClipRetargeter:
         tips, depths = np.zeros((n, len(ROBOT_TIPS), 3)), np.zeros((n, len(ROBOT_TIPS)))
         evaluations = opt.evaluations
 
-        action = solution = opt.solve(targets[0], setup.q_init, setup.q_init, smoothness=0.0, initial=True)
+        action = solution = previous = opt.solve(
+            targets[0], setup.q_init, setup.q_init, smoothness=0.0, initial=True
+        )
         scene.reset(action, setup.table_xy, setup.table_yaw, poses[0])
         touched = scene.forbidden_contacts()
         reason, step = "", 0
+        floor = cfg.prune.min_contact_preserved
+        may_lose = np.inf if floor is None else (1.0 - floor) * self.human_contact.sum()
+        lost = 0
         for k in range(n):
             if k > 0:
-                previous, solution = solution, opt.solve(targets[k], states[k - 1], solution)
+                # warm start: the previous solution moved on at its own velocity
+                previous, solution = solution, opt.solve(targets[k], states[k - 1], 2 * solution - previous)
                 action = scene.command(solution, previous, CONTROL_DT)
                 touched = scene.step(action, poses[k])
             states[k], actions[k] = scene.joint_state, action
             errors[k] = np.linalg.norm(scene.keypoints - targets[k], axis=1)
             tips[k], depths[k] = scene.tip_positions, scene.tip_penetration()
+            if self.human_contact[k].any() and np.isfinite(may_lose):
+                near = self.surface(tips[k][None], poses[k][None])[0] < cfg.contact.robot_threshold
+                lost += int(np.sum(self.human_contact[k] & ~near))
             if not reason and touched:
                 reason, step = "contact:" + "+".join(sorted(touched)), k
             elif not reason and np.any(errors[k] > self.error_limits):
                 reason, step = "tracking", k
+            elif not reason and lost > may_lose:
+                reason, step = "contact_lost", k
             if reason and cfg.prune.early_stop:
                 break
         done = k + 1
@@ -200,9 +217,6 @@ class ClipRetargeter:
         human_tips = self.human_tips[:done] @ rot.T + trans
         trace = ContactTrace.measure(self.surface, human_tips, tips[:done], poses[:done], depths[:done])
         contact = contact_metrics(trace, cfg.contact)
-        floor, preserved = cfg.prune.min_contact_preserved, contact["contact_preserved"]
-        if not reason and None not in (floor, preserved) and preserved < floor:
-            reason, step = "contact_lost", done - 1
         metrics = {
             **setup.metrics(),
             "kept": not reason,

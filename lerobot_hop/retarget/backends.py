@@ -8,6 +8,7 @@ change any result. Results come back to the driver, which alone writes files.
 from __future__ import annotations
 
 import os
+import pickle
 import sys
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -31,14 +32,28 @@ class RayConfig:
     num_cpus: int | None = None
 
 
+_LAST: dict = {}  # this process's last (clip, config) -> retargeter, reused by the clip's next chunk
+
+
+def clip_retargeter(ref: ClipRef, config: RetargetConfig) -> ClipRetargeter:
+    """The clip's retargeter, built once per worker for consecutive chunks of the same clip:
+    loading a clip (a synthetic one is generated) can cost more than an attempt. Attempts carry
+    no state between runs, so reuse cannot change a result."""
+    key = (ref, pickle.dumps(config))
+    if key not in _LAST:
+        _LAST.clear()
+        _LAST[key] = ClipRetargeter(prepare_clip(ref.load(), config), config)
+    return _LAST[key]
+
+
 def run_chunk(ref: ClipRef, chunk: Chunk, seed: int, config: RetargetConfig) -> bytes:
     """Run a chunk's attempts; a clip that cannot be loaded or retargeted yields an error result
     instead of an exception, so one bad clip never stops a job."""
     clip_id = f"{ref.source}:{ref.key}#{ref.index}"
     try:
-        clip = prepare_clip(ref.load(), config)
+        retargeter = clip_retargeter(ref, config)
+        clip = retargeter.clip
         clip_id = clip.clip_id
-        retargeter = ClipRetargeter(clip, config)
         attempts = []
         for attempt in range(chunk.start, chunk.stop):
             result = retargeter.run(retargeter.setup(attempt_seed(seed, chunk.clip_index, attempt)))

@@ -46,18 +46,20 @@ class OptimizerConfig:
     lm: stop after `max_iterations` steps or when a step lowers the objective by less than
     `ftol_rel` of its value (or moves no joint by more than `xtol_abs`); `damping` is the initial
     Levenberg damping μ (raised ×10 on a rejected step, lowered ×0.3 on an accepted one).
-    nlopt: `max_evals` objective evaluations per step, NLopt's own ftol_rel / xtol_abs.
+    nlopt: at most `max_evals` objective evaluations per step, `nlopt_ftol_rel` and `xtol_abs`
+    (with these it stops on the evaluation cap).
     """
 
     solver: str = "lm"
     smoothness: float = 1e-3  # λ
-    ftol_rel: float = 1e-6
+    ftol_rel: float = 1e-3
     xtol_abs: float = 1e-6
     max_iterations: int = 20
     init_max_iterations: int = 300
     damping: float = 1e-6
     max_evals: int = 40
     init_max_evals: int = 600
+    nlopt_ftol_rel: float = 1e-6
 
 
 class KeypointJacobian:
@@ -69,20 +71,26 @@ class KeypointJacobian:
         self.data = mujoco.MjData(self.model)
         if not np.array_equal(joint_qpos_indices(self.model), np.arange(NUM_JOINTS)):
             raise RuntimeError("the robot model's qpos is not the project's joint vector")
-        self.sites = [self.model.site(site_name(k)).id for k in robot_keypoints]
-        self._site_array = np.array(self.sites)
-        self.jacobian = np.zeros((len(self.sites), 3, NUM_JOINTS))
-        self._rows = list(zip(self.jacobian, self.sites, strict=True))  # mj_jacSite writes into these
+        self.sites = np.array([self.model.site(site_name(k)).id for k in robot_keypoints])
+        self._jacobian = np.zeros((len(self.sites), 3, NUM_JOINTS))
+        self._rows = list(zip(self._jacobian, self.sites.tolist(), strict=True))  # mj_jacSite fills these
 
-    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Positions and Jacobian at q; both are overwritten by the next call unless copied."""
+    def positions(self, q: np.ndarray) -> np.ndarray:
+        """(K, 3) positions at q; `jacobian()` then refers to this q."""
+        self.data.qpos[:] = q
+        mujoco.mj_kinematics(self.model, self.data)
+        return self.data.site_xpos[self.sites]
+
+    def jacobian(self) -> np.ndarray:
+        """(K, 3, 23) at the q of the last `positions` call (a view, overwritten by the next call)."""
         m, d = self.model, self.data
-        d.qpos[:] = q
-        mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)  # the joint axes mj_jacSite reads
         for rows, site in self._rows:
             mujoco.mj_jacSite(m, d, rows, None, site)
-        return d.site_xpos[self._site_array], self.jacobian
+        return self._jacobian
+
+    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.positions(q), self.jacobian()
 
 
 def eq1_objective(
@@ -96,7 +104,8 @@ def eq1_objective(
 class LevenbergMarquardt:
     """Eq. 1 by projected Levenberg-Marquardt: joints at a bound that the step would push out are
     held there, the rest take the damped Gauss-Newton step (a Cholesky solve), clipped to the
-    limits; a step that does not lower the objective is retried with 10x the damping."""
+    limits; a step that does not lower the objective is retried with 10x the damping. Trial
+    points cost one kinematics pass; the Jacobian is formed only where the next step starts."""
 
     def __init__(self, robot_keypoints: tuple[str, ...], weights: np.ndarray, config: OptimizerConfig):
         self.config = config
@@ -105,14 +114,12 @@ class LevenbergMarquardt:
         self.limits = joint_limits()
         self.evaluations = 0
 
-    def _evaluate(self, a, targets, w3, previous, lam) -> tuple[float, np.ndarray, np.ndarray]:
-        """Objective, flat residuals (3K,) and Jacobian (3K, 23) at a."""
+    def _cost(self, a, targets, sw3, previous, lam) -> tuple[float, np.ndarray]:
+        """Objective and √w-weighted flat residuals (3K,) at a."""
         self.evaluations += 1
-        p, jac = self.kinematics(a)
-        residual = (p - targets).reshape(-1)
+        residual = sw3 * (self.kinematics.positions(a) - targets).reshape(-1)
         delta = a - previous
-        cost = 0.5 * float((w3 * residual) @ residual) + lam * float(delta @ delta)
-        return cost, residual, jac.reshape(-1, NUM_JOINTS).copy()
+        return 0.5 * float(residual @ residual) + lam * float(delta @ delta), residual
 
     def solve(
         self,
@@ -127,15 +134,17 @@ class LevenbergMarquardt:
         `weights` (K,) replace the configured ones for this step (e.g. contact-dependent)."""
         cfg = self.config
         lam = cfg.smoothness if smoothness is None else smoothness
-        w3 = np.repeat(self.weights if weights is None else np.asarray(weights, dtype=np.float64), 3)
+        sw3 = np.repeat(
+            np.sqrt(self.weights if weights is None else np.asarray(weights, dtype=np.float64)), 3
+        )
         lo, hi = self.limits[:, 0], self.limits[:, 1]
         a = np.clip(warm_start, lo, hi)
-        cost, residual, jac = self._evaluate(a, targets, w3, previous, lam)
+        cost, residual = self._cost(a, targets, sw3, previous, lam)
         mu = cfg.damping
         for _ in range(cfg.init_max_iterations if initial else cfg.max_iterations):
-            weighted = jac * w3[:, None]
-            grad = weighted.T @ residual + 2.0 * lam * (a - previous)
-            hess = jac.T @ weighted
+            jac = self.kinematics.jacobian().reshape(-1, NUM_JOINTS) * sw3[:, None]  # at a
+            grad = jac.T @ residual + 2.0 * lam * (a - previous)
+            hess = jac.T @ jac
             free = ~(((a <= lo) & (grad > 0)) | ((a >= hi) & (grad < 0)))
             if not free.all():
                 hess, grad = hess[np.ix_(free, free)], grad[free]
@@ -148,14 +157,14 @@ class LevenbergMarquardt:
                 candidate = a.copy()
                 candidate[free] += step
                 np.clip(candidate, lo, hi, out=candidate)
-                new_cost, new_residual, new_jac = self._evaluate(candidate, targets, w3, previous, lam)
+                new_cost, new_residual = self._cost(candidate, targets, sw3, previous, lam)
                 if (info == 0 and new_cost <= cost) or mu > 1e3:
                     break
                 mu *= 10.0
             if new_cost > cost:
                 break
             moved, decrease = float(np.abs(candidate - a).max()), cost - new_cost
-            a, cost, residual, jac, mu = candidate, new_cost, new_residual, new_jac, max(0.3 * mu, 1e-12)
+            a, cost, residual, mu = candidate, new_cost, new_residual, max(0.3 * mu, 1e-12)
             if decrease <= cfg.ftol_rel * cost or moved <= cfg.xtol_abs:
                 break
         return a
@@ -222,7 +231,7 @@ class NloptLBFGS:
         opt.set_lower_bounds(self.limits[:, 0])
         opt.set_upper_bounds(self.limits[:, 1])
         opt.set_maxeval(max_evals)
-        opt.set_ftol_rel(self.config.ftol_rel)
+        opt.set_ftol_rel(self.config.nlopt_ftol_rel)
         opt.set_xtol_abs(self.config.xtol_abs)
         return opt
 

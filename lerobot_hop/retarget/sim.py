@@ -1,10 +1,12 @@
 """The simulator in the loop: the robot in a MuJoCo scene with the clip's object as a mocap body.
 
 Each chosen action is executed through the robot's PD position servos for one 50 ms control step
-(20 physics steps of 2.5 ms); the joint state reached is φ[k]. The object does not move by physics:
-a mocap body follows its observed pose (the cheapest way to follow a pose, and the hand still cannot
-pass through it). Contacts between the robot and the table, its base, the floor or walls are
-watched at every physics step, since a touch inside one control step still disqualifies an attempt.
+(10 physics steps of 5 ms, see SimConfig.timestep); the joint state reached is φ[k]. The object
+does not move by physics: a mocap body follows its observed pose (the cheapest way to follow a
+pose, and the hand still cannot pass through it). Contacts between the robot and the table, its
+base, the floor or walls are watched at every physics step, since a touch inside one control step
+still disqualifies an attempt. The fingertips' penetration into the object is read per control
+step for the contact measure (`contact.py`).
 """
 
 from __future__ import annotations
@@ -42,6 +44,10 @@ class SimConfig:
     threshold; c = 1 cancels it, c = 0 sends the Eq. 1 solution as is (the paper's setting).
     hull_vertices: cap on the object's convex collision hull (MuJoCo maxhullvert): ~30% cheaper
     contact-rich steps than an uncapped hull, and human-clip objects are only known that well.
+    timestep: physics step of the retargeting scene (None: the MJCF's 2.5 ms). 5 ms (10 steps per
+    control step) keeps tracking, contacts and penetration as at 2.5 ms on the synthetic clips at
+    half the cost; 1/120 s loosens the 5 ms contact time constant (MuJoCo keeps it ≥ 2 steps)
+    and loses attempts to tracking.
     """
 
     walls: tuple[Box, ...] = field(default_factory=tuple)
@@ -49,6 +55,7 @@ class SimConfig:
     forbidden: tuple[str, ...] = ("table", "table_base", "floor", "wall")
     hull_vertices: int = 64
     object_friction: float = 1.0
+    timestep: float | None = 0.005
 
 
 def rotation_to_quat(rotation: np.ndarray) -> np.ndarray:
@@ -84,6 +91,8 @@ class RetargetScene:
             friction=[config.object_friction, 0.01, 0.001],
             rgba=[0.8, 0.3, 0.2, 1],
         )
+        if config.timestep is not None:
+            spec.option.timestep = config.timestep
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self.substeps = control_substeps(self.model)
@@ -108,7 +117,11 @@ class RetargetScene:
             for name, gid in named.items()
             if name in config.forbidden or any(name.startswith(f + "_") for f in config.forbidden)
         }
-        self._forbidden_ids = np.array(sorted(self.forbidden))
+        # Per geom: 1 robot, 2 forbidden, 0 other; a contact pair summing to 3 is a forbidden touch
+        # (robot geoms never collide with each other, static scene geoms neither).
+        self._geom_code = np.zeros(self.model.ngeom, dtype=np.int8)
+        self._geom_code[self.robot_geoms] = 1
+        self._geom_code[list(self.forbidden)] = 2
         self._table_geoms = {n: named[n] for n in ("table", "table_base")}
         self._table_z = {n: float(self.model.geom_pos[g][2]) for n, g in self._table_geoms.items()}
 
@@ -148,9 +161,9 @@ class RetargetScene:
     def forbidden_contacts(self) -> set[str]:
         """Names of forbidden geoms in contact with the robot in the current contact list."""
         geoms = self.data.contact.geom[: self.data.ncon]
-        robot = np.isin(geoms, self.robot_geoms)
-        scene = np.isin(geoms, self._forbidden_ids)
-        hits = (robot[:, 0] & scene[:, 1]) | (robot[:, 1] & scene[:, 0])
+        hits = self._geom_code[geoms].sum(axis=1) == 3
+        if not hits.any():
+            return set()
         return {self.forbidden[int(g)] for pair in geoms[hits] for g in pair if int(g) in self.forbidden}
 
     @property
