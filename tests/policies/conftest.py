@@ -16,9 +16,10 @@ def tiny_dataset_root(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def trained_checkpoint(tiny_dataset_root, tmp_path_factory) -> Path:
-    """pretrained_model/ folder of a 30-step lerobot-train run on the tiny dataset."""
+    """pretrained_model/ folder of a 30-step `python -m lerobot_hop.policies.hop.train` run (lerobot-train
+    with the batched window reader) on the tiny dataset."""
     output_dir = tmp_path_factory.mktemp("hop_train") / "run"
-    run_lerobot_train(
+    result = run_lerobot_train(
         [
             "--policy.type=hop",
             "--dataset.repo_id=local/hop_tiny",
@@ -29,5 +30,7 @@ def trained_checkpoint(tiny_dataset_root, tmp_path_factory) -> Path:
             "--seed=0",
         ],
         output_dir,
+        hop_train=True,
     )
+    assert "hop fast reader: batched windows for local/hop_tiny" in result.stdout + result.stderr
     return output_dir / "checkpoints" / "last" / "pretrained_model"

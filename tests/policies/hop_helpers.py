@@ -33,10 +33,13 @@ def random_batch(batch_size: int = 2, steps: int = 16, seed: int = 0) -> dict[st
     }
 
 
-def run_lerobot_train(args: list[str], output_dir: Path, timeout: int = 240) -> subprocess.CompletedProcess:
-    """Run lerobot-train in a subprocess (it inherits the test env: HF_HOME, offline, no wandb)."""
+def run_lerobot_train(
+    args: list[str], output_dir: Path, timeout: int = 240, hop_train: bool = False
+) -> subprocess.CompletedProcess:
+    """Run lerobot-train, or `python -m lerobot_hop.policies.hop.train` with `hop_train`, in a subprocess
+    (it inherits the test env: HF_HOME, offline, no wandb)."""
     command = [
-        LEROBOT_TRAIN,
+        *([sys.executable, "-m", "lerobot_hop.policies.hop.train"] if hop_train else [LEROBOT_TRAIN]),
         *args,
         f"--output_dir={output_dir}",
         "--policy.device=cpu",

@@ -1,75 +1,161 @@
-"""Faster history windows from an on-disk LeRobotDataset, for HOP's 16-step training contexts.
+"""Batched history windows from an on-disk LeRobotDataset, for HOP's 16-step training contexts.
 
-LeRobot's reader fetches each window key through `datasets` formatting, which turns every row back
-into Python lists and then tensors (one `torch.tensor` call per point of a (100, 3) cloud), so a
-16-step window of state + point cloud + action costs tens of milliseconds. Here each numeric
-column is read once from the Arrow table into one tensor, and a window becomes an index gather.
-Items are identical to LeRobot's (same keys, values, dtypes and `_is_pad` masks); the data stays in
-the LeRobotDataset v3 files. The cache costs RAM equal to the windowed columns' size.
+LeRobot's reader builds each item through `datasets` formatting, which turns rows back into Python
+lists and then tensors (one `torch.tensor` call per point of a (100, 3) cloud), so a window of state
++ point cloud + action costs milliseconds. `WindowedDataset` reads each numeric column of the dataset
+once into a tensor and serves a whole DataLoader batch as a few index gathers (torch's `__getitems__`
+protocol). Items are identical to LeRobot's (same keys, values, dtypes, `_is_pad` masks and task
+strings; tested); the data stays in the LeRobotDataset v3 files, and the cache costs RAM equal to the
+numeric columns' size. Datasets with videos, images or language columns keep LeRobot's reader.
 
-`enable()` patches `DatasetReader._query_hf_dataset` for the current process (and forked DataLoader
-workers); `python -m lerobot_hop.policies.hop.train ...` runs lerobot-train with it enabled.
+lerobot-train builds its datasets inside `train()` and offers no hook to wrap them, so `install()`
+replaces `lerobot_train.make_train_eval_datasets` (the one seam there), for LeRobot versions it was
+checked against only; `python -m lerobot_hop.policies.hop.train` calls it.
 """
 
-from collections.abc import Callable
+import logging
 
+import lerobot
 import numpy as np
 import pyarrow as pa
 import torch
-from lerobot.datasets.dataset_reader import DatasetReader
+from lerobot.datasets import LeRobotDataset
+from lerobot.datasets.feature_utils import get_delta_indices
+from torch import Tensor
 
-_original_query: Callable | None = None
-_NUMERIC_DTYPES = {"float32", "float64", "int64", "int32", "bool"}
+# LeRobot versions whose lerobot-train calls `make_train_eval_datasets(cfg)` by module-global name and
+# whose items WindowedDataset reproduces (tests/policies/test_hop_fast_reader.py checks both).
+CHECKED_LEROBOT_VERSIONS = ("0.6.1",)
 
 
-def column_tensor(table: pa.Table, key: str, shape: tuple[int, ...]) -> torch.Tensor:
-    """A whole fixed-shape numeric column as one (num_rows, *shape) tensor."""
+def column_tensor(table: pa.Table, key: str) -> Tensor:
+    """A whole numeric column as one (num_rows, *shape) tensor, in LeRobot's item dtypes.
+
+    Like LeRobot's `torch.tensor(value)` per row: floats become float32, integers int64, bools bool.
+    """
+    column = table.column(key)
     parts = []
-    for chunk in table.column(key).chunks:
+    for chunk in column.chunks:
         values = chunk.storage if isinstance(chunk, pa.ExtensionArray) else chunk
+        shape = []
         while pa.types.is_list(values.type) or pa.types.is_fixed_size_list(values.type):
+            n = len(values)
             values = values.flatten()
+            shape.append(len(values) // max(n, 1))
         parts.append(values.to_numpy(zero_copy_only=False).reshape(len(chunk), *shape))
-    return torch.from_numpy(np.concatenate(parts))
+    array = np.concatenate(parts) if parts else np.empty(0)
+    if array.dtype.kind == "f":
+        array = array.astype(np.float32, copy=False)
+    elif array.dtype.kind in "iu":
+        array = array.astype(np.int64, copy=False)
+    return torch.from_numpy(array)
 
 
-def _columns(reader: DatasetReader) -> dict[str, torch.Tensor]:
-    """Column tensors of the reader's current hf_dataset, built on first use."""
-    cache = getattr(reader, "_hop_columns", None)
-    if cache is None or cache[0] is not reader.hf_dataset:
-        features = reader._meta.features
-        tensors = {
-            key: column_tensor(reader.hf_dataset.data, key, tuple(features[key]["shape"]))
-            for key in (reader.delta_indices or {})
-            if key in features and features[key]["dtype"] in _NUMERIC_DTYPES
-        }
-        cache = (reader.hf_dataset, tensors)
-        reader._hop_columns = cache
-    return cache[1]
+def _is_numeric(data_type: pa.DataType) -> bool:
+    while pa.types.is_list(data_type) or pa.types.is_fixed_size_list(data_type):
+        data_type = data_type.value_type
+    if isinstance(data_type, pa.ExtensionType):
+        return _is_numeric(data_type.storage_type)
+    return pa.types.is_floating(data_type) or pa.types.is_integer(data_type) or pa.types.is_boolean(data_type)
 
 
-def _fast_query_hf_dataset(self: DatasetReader, query_indices: dict[str, list[int]]) -> dict:
-    columns = _columns(self)
-    slow = {key: idx for key, idx in query_indices.items() if key not in columns}
-    result = _original_query(self, slow) if slow else {}
-    for key, indices in query_indices.items():
-        if key in columns:
-            if self._absolute_to_relative_idx is not None:
-                indices = [self._absolute_to_relative_idx[i] for i in indices]
-            result[key] = columns[key][indices]
-    return result
+def unsupported_reason(dataset: LeRobotDataset) -> str | None:
+    """Why `dataset` needs LeRobot's own reader, or None when WindowedDataset reproduces its items."""
+    meta = dataset.meta
+    if meta.video_keys or meta.image_keys:
+        return "it has image or video features"
+    if meta.has_language_columns:
+        return "it has language columns"
+    schema = dataset.hf_dataset.data.schema
+    others = [field.name for field in schema if not _is_numeric(field.type)]
+    return f"columns {others} are not numeric" if others else None
 
 
-def enable() -> None:
-    """Use column-cached window reads in every LeRobotDataset of this process."""
-    global _original_query
-    if _original_query is None:
-        _original_query = DatasetReader._query_hf_dataset
-        DatasetReader._query_hf_dataset = _fast_query_hf_dataset
+class WindowedDataset(torch.utils.data.Dataset):
+    """A LeRobotDataset whose items are gathered from column tensors; other attributes are the dataset's."""
+
+    def __init__(self, dataset: LeRobotDataset):
+        reason = unsupported_reason(dataset)
+        if reason is not None:
+            raise ValueError(f"WindowedDataset cannot serve {dataset.repo_id}: {reason}.")
+        self.dataset = dataset
+        meta = dataset.meta
+        table = dataset.hf_dataset.data
+        self.columns = {key: column_tensor(table, key) for key in table.column_names}
+        deltas = get_delta_indices(dataset.delta_timestamps, meta.fps) if dataset.delta_timestamps else {}
+        self.deltas = {key: torch.tensor(delta) for key, delta in deltas.items()}
+        self.episode_start = torch.tensor(meta.episodes["dataset_from_index"])
+        self.episode_end = torch.tensor(meta.episodes["dataset_to_index"])
+        # Absolute frame index -> row of this (possibly episode-filtered) dataset.
+        index = self.columns["index"]
+        self.row_of = torch.full((int(index.max()) + 1,), -1, dtype=torch.int64)
+        self.row_of[index] = torch.arange(len(index))
+        self.tasks = list(meta.tasks.index)  # LeRobot names task_index i by the tasks table's i-th row
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def __getattr__(self, name: str):
+        if name == "dataset" or name.startswith("__"):  # not yet set (unpickling) or a protocol lookup
+            raise AttributeError(name)
+        return getattr(self.dataset, name)
+
+    def __getitem__(self, idx: int) -> dict:
+        return self.__getitems__([idx])[0]
+
+    def __getitems__(self, indices: list[int]) -> list[dict]:
+        """The items of `indices` (DataLoader fetches a batch with one call, then collates it)."""
+        batch = self.batch(torch.as_tensor(indices, dtype=torch.int64))
+        tasks = batch.pop("task")
+        keys = list(batch)
+        rows = zip(*(batch[key].unbind(0) for key in keys), tasks, strict=True)
+        return [dict(zip(keys, row[:-1], strict=True)) | {"task": row[-1]} for row in rows]
+
+    def batch(self, rows: Tensor) -> dict[str, Tensor | list[str]]:
+        """Stacked items of dataset rows `rows` (B,): windows (B, T, ...) with `_is_pad` (B, T) masks."""
+        out = {key: column[rows] for key, column in self.columns.items() if key not in self.deltas}
+        absolute = self.columns["index"][rows, None]
+        episode = self.columns["episode_index"][rows]
+        start, end = self.episode_start[episode, None], self.episode_end[episode, None]
+        for key, delta in self.deltas.items():
+            query = absolute + delta
+            out[f"{key}_is_pad"] = (query < start) | (query >= end)
+            query = torch.minimum(torch.maximum(query, start), end - 1)  # pad with the episode's ends
+            out[key] = self.columns[key][self.row_of[query]]
+        out["task"] = [self.tasks[i] for i in out["task_index"].tolist()]
+        return out
 
 
-def disable() -> None:
-    global _original_query
-    if _original_query is not None:
-        DatasetReader._query_hf_dataset = _original_query
-        _original_query = None
+def windowed(dataset: LeRobotDataset | None) -> LeRobotDataset | WindowedDataset | None:
+    """`dataset` as a WindowedDataset where that gives identical items, else unchanged."""
+    if dataset is None:
+        return None
+    reason = unsupported_reason(dataset)
+    if reason is not None:
+        logging.info(f"hop fast reader: LeRobot's reader for {dataset.repo_id}, as {reason}")
+        return dataset
+    logging.info(f"hop fast reader: batched windows for {dataset.repo_id} ({len(dataset)} frames)")
+    return WindowedDataset(dataset)
+
+
+def install() -> None:
+    """Make lerobot-train (this process) train on WindowedDatasets."""
+    from lerobot.scripts import lerobot_train
+
+    if lerobot.__version__ not in CHECKED_LEROBOT_VERSIONS:
+        raise RuntimeError(
+            f"lerobot_hop's fast reader wraps lerobot-train's make_train_eval_datasets, checked against "
+            f"LeRobot {', '.join(CHECKED_LEROBOT_VERSIONS)}; this is LeRobot {lerobot.__version__}. "
+            "Train with plain `lerobot-train` (LeRobot's reader), or check fast_reader against this "
+            "version and add it to CHECKED_LEROBOT_VERSIONS."
+        )
+    make_datasets = lerobot_train.make_train_eval_datasets
+    if getattr(make_datasets, "hop_windowed", False):
+        return
+
+    def make_train_eval_datasets(cfg):
+        train, evaluation = make_datasets(cfg)
+        return windowed(train), windowed(evaluation)
+
+    make_train_eval_datasets.hop_windowed = True
+    lerobot_train.make_train_eval_datasets = make_train_eval_datasets
