@@ -377,14 +377,20 @@ class RunLogger:
             self.writer.close()
 
 
+def scratch_config(cfg: RLConfig, **overrides) -> HOPConfig:
+    """HOP's network with joint-limit scaling (needs no dataset statistics), on the env's features."""
+    config = HOPConfig(normalize_by="joint_limits", device=cfg.device, **overrides)
+    features = env_to_policy_features(cfg.env)
+    config.input_features = {k: features[k] for k in (OBS_STATE, POINTCLOUD)}
+    config.output_features = {ACTION: features[ACTION]}
+    return config
+
+
 def load_policy(cfg: RLConfig, path: str | None) -> tuple[HOPPolicy, Any, Any]:
     """The actor and its processors: a checkpoint's weights (init=prior, or resuming), its config and
     normalisation on fresh weights (init=scratch with a path), or HOP's joint-limit scaling (scratch)."""
     if path is None:
-        config = HOPConfig(normalize_by="joint_limits", device=cfg.device)
-        features = env_to_policy_features(cfg.env)
-        config.input_features = {k: features[k] for k in (OBS_STATE, POINTCLOUD)}
-        config.output_features = {ACTION: features[ACTION]}
+        config = scratch_config(cfg)
         preprocessor, postprocessor = make_hop_pre_post_processors(config)
         return HOPPolicy(config), preprocessor, postprocessor
     config = PreTrainedConfig.from_pretrained(path)

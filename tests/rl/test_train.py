@@ -1,0 +1,140 @@
+"""The PPO loop: critic warm-up, learning on an easy target, the task envs' privileged state, and the
+command end to end (LeRobot checkpoints, logs, resume)."""
+
+import csv
+
+import gymnasium as gym
+import numpy as np
+import torch
+from lerobot.configs import PreTrainedConfig
+from lerobot.envs.utils import preprocess_observation
+from lerobot.policies.factory import make_policy, make_pre_post_processors
+from lerobot.utils.constants import OBS_STATE
+from rl_helpers import reach_config, reach_trainer
+
+from lerobot_hop.envs.configs import HopGraspLiftEnv, gym_id
+from lerobot_hop.features import ENV_AGENT_POS, ENV_ENVIRONMENT_STATE, ENV_POINTCLOUD, POINTCLOUD
+from lerobot_hop.rl.agent import ObservationHistory
+from lerobot_hop.rl.config import PPOConfig, RLConfig
+from lerobot_hop.rl.train import run
+from lerobot_hop.rl.vec_env import PRIVILEGED, make_vector_env
+
+
+def _close(trainer) -> None:
+    trainer.stream.envs.close()
+    trainer.eval_stream.envs.close()
+
+
+def _snapshot(module: torch.nn.Module) -> dict[str, torch.Tensor]:
+    return {k: v.clone() for k, v in module.state_dict().items()}
+
+
+def _changed(before: dict[str, torch.Tensor], module: torch.nn.Module) -> bool:
+    return any(not torch.equal(before[k], v) for k, v in module.state_dict().items())
+
+
+def test_critic_warmup_leaves_the_actor_unchanged(tmp_path):
+    torch.manual_seed(0)
+    trainer = reach_trainer(reach_config(tmp_path, critic_warmup_steps=8, minibatch_size=16))
+    try:
+        agent = trainer.agent
+        actor, log_std, critic = (
+            _snapshot(agent.policy),
+            agent.log_std.detach().clone(),
+            _snapshot(agent.critic),
+        )
+        trainer.update(trainer.collect())  # 64 samples x 4 epochs / 16 = 16 steps: 8 warm-up, 8 not
+        assert trainer.grad_steps == 16
+        assert _changed(critic, agent.critic)
+        assert _changed(actor, agent.policy)  # after the warm-up the actor does move...
+        trainer2 = reach_trainer(reach_config(tmp_path, critic_warmup_steps=16, minibatch_size=16))
+        try:
+            agent2 = trainer2.agent
+            actor, log_std = _snapshot(agent2.policy), agent2.log_std.detach().clone()
+            critic = _snapshot(agent2.critic)
+            trainer2.update(trainer2.collect())
+            assert not _changed(actor, agent2.policy)  # ...but not during it
+            assert torch.equal(log_std, agent2.log_std)
+            assert _changed(critic, agent2.critic)
+        finally:
+            _close(trainer2)
+    finally:
+        _close(trainer)
+
+
+def test_ppo_raises_the_return_of_an_easy_target(tmp_path):
+    torch.manual_seed(0)
+    trainer = reach_trainer(reach_config(tmp_path, kl_target=0.2, max_lr=1e-2))
+    try:
+        before = trainer.evaluate()["eval_return"]
+        for _ in range(30):
+            trainer.train_epoch()
+        after = trainer.evaluate()["eval_return"]
+    finally:
+        _close(trainer)
+    # measured: -5.8 -> -2.9 (16 steps of -mean normalised joint distance; -6.4 is standing still)
+    assert after > before + 1.5, (before, after)
+
+
+def test_task_envs_carry_privileged_state_beside_the_unchanged_observations():
+    envs = make_vector_env(gym_id("hop_grasp_lift"), {"max_episode_steps": 2}, 2)
+    try:
+        obs, info = envs.reset(seed=0)
+        assert set(obs) == {ENV_AGENT_POS, ENV_POINTCLOUD, ENV_ENVIRONMENT_STATE}
+        privileged = info[PRIVILEGED]
+        assert privileged.shape == (2, 23 + 23 + 3 + 12 + 17 + 1)  # robot, object task, progress
+        np.testing.assert_allclose(privileged[:, :23], obs[ENV_AGENT_POS], atol=1e-6)
+        assert np.all(privileged[:, -1] == 0.0)
+        _, _, _, _, info = envs.step(obs[ENV_AGENT_POS])
+        assert np.allclose(info[PRIVILEGED][:, -1], 0.5)
+        _, _, _, truncated, info = envs.step(obs[ENV_AGENT_POS])
+        assert truncated.all() and "final_info" in info  # reset in the same step: progress restarts
+        assert np.all(info[PRIVILEGED][:, -1] == 0.0)
+    finally:
+        envs.close()
+
+
+def _rows(path) -> list[dict[str, str]]:
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+def test_command_saves_lerobot_checkpoints_and_resumes(tmp_path):
+    """Scratch PPO on grasp & lift for 2 rollouts, resumed for a third; the checkpoint loads through
+    LeRobot's factory (as lerobot-eval does) and acts as the trained actor's mean."""
+    env = HopGraspLiftEnv(episode_length=12)
+    ppo = PPOConfig(horizon=8, minibatch_size=8, critic_warmup_steps=1)
+    common = dict(
+        env=env,
+        init="scratch",
+        num_envs=2,
+        eval_envs=1,
+        eval_episodes=1,
+        eval_freq=16,
+        save_freq=16,
+        output_dir=tmp_path,
+        ppo=ppo,
+    )
+    first = run(RLConfig(total_env_steps=32, **common), progress=False)
+    resumed = run(RLConfig(total_env_steps=48, resume=True, **common), progress=False)
+    assert resumed.grad_steps == first.grad_steps + 2
+    assert [r["env_steps"] for r in _rows(tmp_path / "train.csv")] == ["16", "32", "48"]
+    assert [r["env_steps"] for r in _rows(tmp_path / "eval.csv")] == ["16", "32", "48"]
+    torch.testing.assert_close(
+        resumed.agent.value_norm.count, first.agent.value_norm.count * 1.5, rtol=1e-3, atol=0
+    )
+
+    path = tmp_path / "checkpoints" / "last" / "pretrained_model"
+    policy_cfg = PreTrainedConfig.from_pretrained(path)
+    policy_cfg.pretrained_path = path
+    policy = make_policy(policy_cfg, env_cfg=env)
+    preprocessor, postprocessor = make_pre_post_processors(policy_cfg, pretrained_path=str(path))
+    sim = gym.make(gym_id("hop_grasp_lift"))
+    obs, _ = sim.reset(seed=3)
+    batch = preprocessor(preprocess_observation({k: v[None] for k, v in obs.items()}))
+    action = postprocessor(policy.select_action(batch))
+    history = ObservationHistory((OBS_STATE, POINTCLOUD), policy_cfg.n_obs_steps)
+    window = history.push({k: batch[k] for k in (OBS_STATE, POINTCLOUD)}, torch.ones(1, dtype=torch.bool))
+    with torch.no_grad():
+        mu, _ = resumed.agent.policy.action_mean_and_embedding(window)
+    torch.testing.assert_close(action, postprocessor(mu))
