@@ -16,7 +16,6 @@ from lerobot.envs.configs import EnvConfig
 
 from lerobot_hop.envs.configs import HopGraspLiftEnv
 
-CONFIGS_DIR = Path(__file__).parent / "configs"
 INITS = ("prior", "scratch")
 ACTION_SPACES = ("absolute", "ema")
 

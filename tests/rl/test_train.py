@@ -2,16 +2,21 @@
 command end to end (LeRobot checkpoints, logs, resume)."""
 
 import csv
+from pathlib import Path
 
+import draccus
 import gymnasium as gym
 import numpy as np
+import pytest
 import torch
+from draccus.utils import ParsingError
 from lerobot.configs import PreTrainedConfig
 from lerobot.envs.utils import preprocess_observation
 from lerobot.policies.factory import make_policy, make_pre_post_processors
 from lerobot.utils.constants import OBS_STATE
 from rl_helpers import reach_config, reach_trainer
 
+import lerobot_hop.rl
 from lerobot_hop.envs.configs import HopGraspLiftEnv, gym_id
 from lerobot_hop.features import ENV_AGENT_POS, ENV_ENVIRONMENT_STATE, ENV_POINTCLOUD, POINTCLOUD
 from lerobot_hop.rl.agent import ObservationHistory
@@ -138,3 +143,20 @@ def test_command_saves_lerobot_checkpoints_and_resumes(tmp_path):
     with torch.no_grad():
         mu, _ = resumed.agent.policy.action_mean_and_embedding(window)
     torch.testing.assert_close(action, postprocessor(mu))
+
+
+def test_scale_configs_parse_into_the_three_arms():
+    configs = Path(lerobot_hop.rl.__file__).parent / "configs"
+    for scale in ("cpu", "paper"):
+        prior = draccus.parse(RLConfig, config_path=configs / f"{scale}.yaml", args=["--policy_path=p"])
+        assert (prior.init, prior.action_space, prior.init_std) == ("prior", "absolute", 0.1)
+        assert prior.ppo.horizon * prior.num_envs % prior.ppo.minibatch_size == 0
+        ema = draccus.parse(
+            RLConfig,
+            config_path=configs / f"{scale}.yaml",
+            args=["--init=scratch", "--action_space=ema", "--env.type=hop_open_cabinet"],
+        )
+        assert (ema.init, ema.action_space, ema.init_std) == ("scratch", "ema", 0.5)
+    with pytest.raises(ParsingError) as error:  # the prior arm without a prior
+        draccus.parse(RLConfig, config_path=configs / "cpu.yaml", args=[])
+    assert "policy_path" in str(error.value.__cause__)
