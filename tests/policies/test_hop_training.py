@@ -53,6 +53,26 @@ def rollout(policy, preprocessor, postprocessor, dataset: LeRobotDataset, n_step
     return torch.cat(actions)
 
 
+def fit(policy: HOPPolicy, batch: dict, steps: int) -> None:
+    """AdamW on one fixed batch; lr 1e-3 instead of the 1e-4 preset keeps tests short (clip and decay
+    as in the preset)."""
+    config = policy.config
+    optimizer = torch.optim.AdamW(policy.parameters(), lr=1e-3, weight_decay=config.optimizer_weight_decay)
+    policy.train()
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # small matmuls: one thread is as fast and immune to a busy machine
+    try:
+        for _ in range(steps):
+            loss, _ = policy(batch)
+            optimizer.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(policy.parameters(), config.optimizer_grad_clip_norm)
+            optimizer.step()
+    finally:
+        torch.set_num_threads(threads)
+    policy.eval()
+
+
 @pytest.fixture(scope="module")
 def overfit_run(tiny_dataset_root):
     """A policy trained in-process on 27 fixed windows (every 3rd of two episodes) for 60 steps."""
@@ -62,22 +82,8 @@ def overfit_run(tiny_dataset_root):
     policy = make_policy(config, ds_meta=dataset.meta)
     preprocessor, postprocessor = make_pre_post_processors(config, dataset_stats=dataset.meta.stats)
     batch = preprocessor(collate(dataset, range(0, 80, 3)))
-    # lr 1e-3 instead of the 1e-4 preset keeps the test short; clip and decay as in the preset.
-    optimizer = torch.optim.AdamW(policy.parameters(), lr=1e-3, weight_decay=config.optimizer_weight_decay)
     initial = l1_eval(policy, batch)
-    policy.train()
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # small matmuls: one thread is as fast and immune to a busy machine
-    try:
-        for _ in range(60):
-            loss, _ = policy(batch)
-            optimizer.zero_grad()
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(policy.parameters(), config.optimizer_grad_clip_norm)
-            optimizer.step()
-    finally:
-        torch.set_num_threads(threads)
-    policy.eval()
+    fit(policy, batch, 60)
     return policy, preprocessor, postprocessor, dataset, batch, initial
 
 
@@ -94,6 +100,27 @@ def test_overfits_small_dataset(overfit_run):
     policy, _, _, _, batch, initial = overfit_run
     final = l1_eval(policy, batch)
     assert final * 10 <= initial, f"L1 {initial:.4f} -> {final:.4f}"
+
+
+def test_bf16_training_reaches_the_fp32_loss(tiny_dataset_root):
+    """bf16 autocast (train_precision="auto" on this CPU) ends where fp32 does, within seed noise."""
+    config = HOPConfig(device="cpu")
+    dataset = windowed(tiny_dataset_root, config)
+    make_policy(config, ds_meta=dataset.meta)  # fills the features from the dataset
+    preprocessor, _ = make_pre_post_processors(config, dataset_stats=dataset.meta.stats)
+    batch = preprocessor(collate(dataset, range(0, 240, 15)))
+    final: dict[str, list[float]] = {"fp32": [], "bf16": []}
+    for seed in (0, 1):
+        for precision in final:
+            torch.manual_seed(seed)
+            policy = make_policy(HOPConfig(device="cpu", train_precision=precision), ds_meta=dataset.meta)
+            initial = l1_eval(policy, batch)
+            fit(policy, batch, 30)
+            final[precision].append(l1_eval(policy, batch))
+            assert final[precision][-1] * 5 <= initial, (precision, initial, final)
+    fp32, bf16 = (sum(v) / len(v) for v in final.values())
+    seed_noise = abs(final["fp32"][0] - final["fp32"][1])
+    assert abs(bf16 - fp32) <= seed_noise + 0.15 * fp32, final
 
 
 def test_save_load_gives_identical_actions(overfit_run, tmp_path):
