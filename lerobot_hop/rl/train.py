@@ -286,7 +286,7 @@ class PPOTrainer:
         self.env_steps = state["counters"]["env_steps"]
         self.grad_steps = state["counters"]["grad_steps"]
         self.epoch = state["counters"]["epoch"]
-        torch.set_rng_state(state["torch_rng"])
+        torch.set_rng_state(state["torch_rng"].cpu())
 
     # --- the loop -----------------------------------------------------------------------------
 

@@ -77,8 +77,9 @@ def test_ppo_raises_the_return_of_an_easy_target(tmp_path):
         after = trainer.evaluate()["eval_return"]
     finally:
         _close(trainer)
-    # measured: -5.8 -> -2.9 (16 steps of -mean normalised joint distance; -6.4 is standing still)
-    assert after > before + 1.5, (before, after)
+    # 16 steps of -mean normalised joint distance (-6.4 standing still). Measured: -5.8 -> -2.9 with
+    # this seed; other seeds gain 1.5-1.7 in these 30 rollouts.
+    assert after > before + 1.0, (before, after)
 
 
 def test_task_envs_carry_privileged_state_beside_the_unchanged_observations():
