@@ -200,7 +200,7 @@ class ClipRetargeter:
             errors[k] = np.linalg.norm(scene.keypoints - targets[k], axis=1)
             tips[k], depths[k] = scene.tip_positions, scene.tip_penetration()
             if self.human_contact[k].any() and np.isfinite(may_lose):
-                near = self.surface(tips[k][None], poses[k][None])[0] < cfg.contact.robot_threshold
+                near = self.surface.at(tips[k], poses[k]) < cfg.contact.robot_threshold
                 lost += int(np.sum(self.human_contact[k] & ~near))
             if not reason and touched:
                 reason, step = "contact:" + "+".join(sorted(touched)), k

@@ -46,15 +46,22 @@ class SurfaceDistance:
 
     def __call__(self, points: np.ndarray, poses: np.ndarray) -> np.ndarray:
         """points (T, N, 3) in the world, poses (T, 4, 4) world-from-object -> (T, N) distances."""
-        return self.nearest(points, poses)[0]
+        return self.tree.query(self._local(points, poses).reshape(-1, 3))[0].reshape(points.shape[:2])
+
+    def at(self, points: np.ndarray, pose: np.ndarray) -> np.ndarray:
+        """(N,) distances of world points (N, 3) to the surface at one pose (4, 4)."""
+        return self.tree.query((points - pose[:3, 3]) @ pose[:3, :3])[0]
 
     def nearest(self, points: np.ndarray, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(T, N) distances and (T, N, 3) the nearest surface points, in the world."""
-        rot, trans = poses[:, :3, :3], poses[:, :3, 3]
-        local = np.einsum("tji,tnj->tni", rot, points - trans[:, None])  # R^T (p - t)
-        distance, index = self.tree.query(local.reshape(-1, 3))
+        distance, index = self.tree.query(self._local(points, poses).reshape(-1, 3))
         nearest = self.tree.data[index].reshape(points.shape)
+        rot, trans = poses[:, :3, :3], poses[:, :3, 3]
         return distance.reshape(points.shape[:2]), np.einsum("tij,tnj->tni", rot, nearest) + trans[:, None]
+
+    @staticmethod
+    def _local(points: np.ndarray, poses: np.ndarray) -> np.ndarray:
+        return np.einsum("tji,tnj->tni", poses[:, :3, :3], points - poses[:, None, :3, 3])  # R^T (p - t)
 
 
 def contact_targets(

@@ -43,16 +43,18 @@ class OptimizerConfig:
     (0.22 rad)² of joint motion per step. `init_*` govern the first frame, solved from the
     randomised initial joint state without the smoothness term.
 
-    lm: stop after `max_iterations` steps or when a step lowers the objective by less than
-    `ftol_rel` of its value (or moves no joint by more than `xtol_abs`); `damping` is the initial
-    Levenberg damping μ (raised ×10 on a rejected step, lowered ×0.3 on an accepted one).
+    lm: stop after `max_iterations` steps, when the Gauss-Newton model predicts (before a trial
+    point is evaluated) or a step achieves a decrease below `ftol_rel` of the objective, or when a
+    step moves no joint by more than `xtol_abs`; `damping` is the initial Levenberg damping μ
+    (raised ×10 on a rejected step, lowered ×0.3 on an accepted one). With 1e-5 the objective is
+    on average at or below NLopt's 40-evaluation result.
     nlopt: at most `max_evals` objective evaluations per step, `nlopt_ftol_rel` and `xtol_abs`
     (with these it stops on the evaluation cap).
     """
 
     solver: str = "lm"
     smoothness: float = 1e-3  # λ
-    ftol_rel: float = 1e-3
+    ftol_rel: float = 1e-5
     xtol_abs: float = 1e-6
     max_iterations: int = 20
     init_max_iterations: int = 300
@@ -148,12 +150,14 @@ class LevenbergMarquardt:
             free = ~(((a <= lo) & (grad > 0)) | ((a >= hi) & (grad < 0)))
             if not free.all():
                 hess, grad = hess[np.ix_(free, free)], grad[free]
-            diagonal = np.diag_indices(len(grad))
-            hess[diagonal] += 2.0 * lam
+            hess.flat[:: len(grad) + 1] += 2.0 * lam
             while True:
                 damped = hess.copy()
-                damped[diagonal] += mu
+                damped.flat[:: len(grad) + 1] += mu
                 _, step, info = dposv(damped, -grad)
+                # the model's predicted decrease: too small to be worth a trial point, a is converged
+                if info == 0 and -(grad @ step + 0.5 * step @ hess @ step) <= cfg.ftol_rel * cost:
+                    return a
                 candidate = a.copy()
                 candidate[free] += step
                 np.clip(candidate, lo, hi, out=candidate)

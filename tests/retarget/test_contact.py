@@ -11,6 +11,7 @@ from lerobot_hop.datasets.synthetic import generate_clip
 from lerobot_hop.retarget.attempt import ClipRetargeter, PruneConfig, RetargetConfig, prepare_clip
 from lerobot_hop.retarget.contact import (
     FINGERS,
+    HUMAN_TIPS,
     ROBOT_TIPS,
     ContactConfig,
     ContactTrace,
@@ -144,7 +145,7 @@ def test_levenberg_marquardt_reaches_nlopts_objective_with_fewer_evaluations():
     solvers = {s: make_optimizer(keypoints, weights, OptimizerConfig(solver=s)) for s in ("lm", "nlopt")}
     objective = KeypointObjective(keypoints, weights)
     q = solvers["nlopt"].solve(retargeter.targets[0], home_qpos(), home_qpos(), smoothness=0.0, initial=True)
-    ratios, evals = [], dict.fromkeys(solvers, 0)
+    totals, ratios, evals = dict.fromkeys(solvers, 0.0), [], dict.fromkeys(solvers, 0)
     for target in retargeter.targets[1:]:
         values = {}
         for name, solver in solvers.items():
@@ -152,9 +153,27 @@ def test_levenberg_marquardt_reaches_nlopts_objective_with_fewer_evaluations():
             a = solver.solve(target, q, q)
             evals[name] += solver.evaluations - before
             values[name] = objective.value_and_grad(a, target)[0] + 1e-3 * float((a - q) @ (a - q))
+            totals[name] += values[name]
             if name == "nlopt":
                 q_next = a
         ratios.append(values["lm"] / values["nlopt"])
         q = q_next
-    assert np.median(ratios) <= 1.0 + 1e-9 and max(ratios) < 1.01, ratios
+    assert totals["lm"] <= totals["nlopt"] * (1 + 1e-5) and max(ratios) < 1.01, (totals, max(ratios))
     assert evals["lm"] * 4 < evals["nlopt"], evals
+
+
+def test_fingertip_mapping_puts_robot_tips_on_human_tips_and_the_hand_back():
+    keypoints = generate_clip(0, 1).keypoints
+    mapping = HandMapping(MappingConfig(smoothing=0.0))
+    anchored = HandMapping(MappingConfig(fingertips="robot_hand", smoothing=0.0, forearm_weight=0.0))
+    targets, knuckle_anchored = mapping.targets(keypoints), anchored.targets(keypoints)
+    tips = mapping.tip_columns
+    np.testing.assert_allclose(targets[:, tips], keypoints[:, list(HUMAN_TIPS)])
+    # the rest of the hand is the knuckle-anchored robot hand, moved by one vector per frame:
+    # the one that brings its fingertips' centroid onto the human's
+    shift = (keypoints[:, list(HUMAN_TIPS)] - knuckle_anchored[:, tips]).mean(axis=1)
+    hand = [c for c in range(len(anchored.robot_keypoints)) if c not in tips]
+    np.testing.assert_allclose(targets[:, hand], knuckle_anchored[:, hand] + shift[:, None], atol=1e-12)
+    assert np.linalg.norm(shift, axis=1).mean() > 0.01  # the bigger robot hand does sit back
+    wrist = mapping.robot_keypoints.index("wrist")
+    np.testing.assert_allclose(targets[:, -1], targets[:, wrist] + [0.0, 0.0, MappingConfig().forearm_height])
