@@ -379,7 +379,7 @@ class RunLogger:
 
 def scratch_config(cfg: RLConfig, **overrides) -> HOPConfig:
     """HOP's network with joint-limit scaling (needs no dataset statistics), on the env's features."""
-    config = HOPConfig(normalize_by="joint_limits", device=cfg.device, **overrides)
+    config = HOPConfig(**{"normalize_by": "joint_limits", "device": cfg.device, **overrides})
     features = env_to_policy_features(cfg.env)
     config.input_features = {k: features[k] for k in (OBS_STATE, POINTCLOUD)}
     config.output_features = {ACTION: features[ACTION]}

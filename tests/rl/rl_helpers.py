@@ -66,11 +66,12 @@ if REACH_ID not in gym.registry:
     gym.register(id=REACH_ID, entry_point=ReachEnv, max_episode_steps=REACH_STEPS)
 
 
+TINY = dict(dim_model=32, n_layers=1, n_heads=2, n_obs_steps=4, pointnet_hidden_dims=[16])
+
+
 def tiny_actor(cfg: RLConfig) -> tuple[HOPPolicy, object, object]:
     """A small `hop` transformer with joint-limit scaling, and its processors."""
-    config = scratch_config(
-        cfg, dim_model=32, n_layers=1, n_heads=2, n_obs_steps=4, pointnet_hidden_dims=[16]
-    )
+    config = scratch_config(cfg, **TINY)
     preprocessor, postprocessor = make_hop_pre_post_processors(config)
     return HOPPolicy(config), preprocessor, postprocessor
 

@@ -13,15 +13,17 @@ from draccus.utils import ParsingError
 from lerobot.configs import PreTrainedConfig
 from lerobot.envs.utils import preprocess_observation
 from lerobot.policies.factory import make_policy, make_pre_post_processors
-from lerobot.utils.constants import OBS_STATE
-from rl_helpers import reach_config, reach_trainer
+from lerobot.utils.constants import ACTION, OBS_STATE
+from rl_helpers import TINY, reach_config, reach_trainer
 
 import lerobot_hop.rl
 from lerobot_hop.envs.configs import HopGraspLiftEnv, gym_id
 from lerobot_hop.features import ENV_AGENT_POS, ENV_ENVIRONMENT_STATE, ENV_POINTCLOUD, POINTCLOUD
+from lerobot_hop.policies.hop.modeling_hop import HOPPolicy
+from lerobot_hop.policies.hop.processor_hop import make_hop_pre_post_processors
 from lerobot_hop.rl.agent import ObservationHistory
 from lerobot_hop.rl.config import PPOConfig, RLConfig
-from lerobot_hop.rl.train import run
+from lerobot_hop.rl.train import load_policy, run, scratch_config
 from lerobot_hop.rl.vec_env import PRIVILEGED, make_vector_env
 
 
@@ -161,3 +163,28 @@ def test_scale_configs_parse_into_the_three_arms():
     with pytest.raises(ParsingError) as error:  # the prior arm without a prior
         draccus.parse(RLConfig, config_path=configs / "cpu.yaml", args=[])
     assert "policy_path" in str(error.value.__cause__)
+
+
+def test_prior_loads_its_weights_and_scratch_only_its_config(tmp_path):
+    """A dataset-normalised `hop` checkpoint: init=prior keeps its weights; init=scratch keeps its
+    config and normalisation (the same action scaling) on fresh weights."""
+    cfg = reach_config(tmp_path)
+    torch.manual_seed(0)
+    prior = HOPPolicy(scratch_config(cfg, normalize_by="dataset", **TINY))
+    low, high = torch.full((23,), -0.5), torch.full((23,), 1.5)
+    stats = {OBS_STATE: {"min": low, "max": high}, ACTION: {"min": low, "max": high}}
+    prior_pre, prior_post = make_hop_pre_post_processors(prior.config, dataset_stats=stats)
+    path = tmp_path / "prior"
+    prior.save_pretrained(path)
+    prior_pre.save_pretrained(path)
+    prior_post.save_pretrained(path)
+    action = torch.tensor([[-1.0] * 12 + [1.0] * 11])
+    for init, same_weights in (("prior", True), ("scratch", False)):
+        cfg.init = init
+        policy, _, postprocessor = load_policy(cfg, str(path))
+        assert policy.config.dim_model == 32
+        weights_equal = all(
+            torch.equal(a, b) for a, b in zip(policy.parameters(), prior.parameters(), strict=True)
+        )
+        assert weights_equal == same_weights
+        torch.testing.assert_close(postprocessor(action), torch.tensor([[-0.5] * 12 + [1.5] * 11]))
