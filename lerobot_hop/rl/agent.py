@@ -18,6 +18,7 @@ from lerobot_hop.policies.hop.modeling_hop import HOPPolicy
 from lerobot_hop.rl.ppo import RunningMeanStd
 
 IS_PAD = f"{OBS_STATE}_is_pad"
+TOKENS = "tokens"  # per-step (proprio, object) token pairs (B, T, 2, d): a cache while acting
 
 
 def mlp(in_dim: int, hidden: list[int], out_dim: int) -> nn.Sequential:
@@ -45,8 +46,19 @@ class ActorCritic(nn.Module):
         `actor_grad=False` runs the transformer without autograd (the critic warm-up)."""
         with torch.set_grad_enabled(actor_grad and torch.is_grad_enabled()):
             mu, embedding = self.policy.action_mean_and_embedding(history)
+        return mu, self._value(privileged, embedding)
+
+    @torch.no_grad()
+    def act(self, history: dict[str, Tensor], privileged: Tensor) -> tuple[Tensor, Tensor]:
+        """`forward`'s outputs from the history's cached token pairs (`TOKENS`): a step's pair depends
+        on that step alone, so acting encodes each observation once instead of the whole window."""
+        tokens = history[TOKENS]
+        mu = self.policy.model.decode(tokens, history[IS_PAD], last_only=True)[:, -1]
+        return mu, self._value(privileged, tokens[:, -1, 1])
+
+    def _value(self, privileged: Tensor, embedding: Tensor) -> Tensor:
         critic_in = torch.cat([self.state_norm.normalize(privileged), embedding.detach()], dim=-1)
-        return mu, self.critic(critic_in).squeeze(-1)
+        return self.critic(critic_in).squeeze(-1)
 
 
 class ObservationHistory:

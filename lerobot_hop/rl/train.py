@@ -29,7 +29,7 @@ from lerobot_hop.features import ENV_AGENT_POS, POINTCLOUD
 from lerobot_hop.policies.hop.configuration_hop import HOPConfig
 from lerobot_hop.policies.hop.modeling_hop import HOPPolicy
 from lerobot_hop.policies.hop.processor_hop import make_hop_pre_post_processors
-from lerobot_hop.rl.agent import IS_PAD, ActorCritic, ObservationHistory
+from lerobot_hop.rl.agent import IS_PAD, TOKENS, ActorCritic, ObservationHistory
 from lerobot_hop.rl.config import RLConfig
 from lerobot_hop.rl.ppo import (
     AdaptiveKLScheduler,
@@ -63,22 +63,24 @@ class EmaTargets:
 
 
 class EnvStream:
-    """A vector env as the agent sees it: normalised 16-step histories and critic inputs come out,
-    normalised actions go in (clipped to [-1, 1], unnormalised by the policy's postprocessor)."""
+    """A vector env as the agent sees it: normalised 16-step histories (with each step's token pair,
+    see `ActorCritic.act`) and critic inputs come out, normalised actions go in (clipped to [-1, 1],
+    unnormalised by the policy's postprocessor)."""
 
-    def __init__(self, envs, preprocessor, postprocessor, policy_config: HOPConfig, ema_alpha: float | None):
+    def __init__(self, envs, preprocessor, postprocessor, policy: HOPPolicy, ema_alpha: float | None):
         self.envs = envs
         self.preprocessor = preprocessor
         self.postprocessor = postprocessor
-        self.keys = (OBS_STATE, policy_config.object_feature_key)
-        self.steps = policy_config.n_obs_steps
+        self.model = policy.model
+        self.keys = (OBS_STATE, policy.config.object_feature_key)
+        self.steps = policy.config.n_obs_steps
         self.ema_alpha = ema_alpha
         self.env_seconds = 0.0
         self.history: dict[str, Tensor] = {}
         self.privileged = torch.empty(0)
 
     def reset(self, seed: int | None = None) -> None:
-        self._histories = ObservationHistory(self.keys, self.steps)
+        self._histories = ObservationHistory((*self.keys, TOKENS), self.steps)
         self._ema = EmaTargets(self.ema_alpha) if self.ema_alpha is not None else None
         obs, info = self.envs.reset(seed=seed)
         self._observe(obs, info, np.ones(self.envs.num_envs, dtype=bool))
@@ -93,12 +95,22 @@ class EnvStream:
         self._observe(obs, info, terminated | truncated)
         return reward, terminated, truncated, info
 
+    def refresh(self) -> None:
+        """Re-encode the windows' token pairs with the current weights (after an update)."""
+        buffers = self._histories.buffers
+        buffers[TOKENS] = self._encode(*(buffers[key] for key in self.keys))
+        self.history = dict(buffers)
+
+    @torch.no_grad()
+    def _encode(self, state: Tensor, obj: Tensor) -> Tensor:
+        return self.model.embed_steps(state, obj)
+
     def _observe(self, obs: dict[str, np.ndarray], info: dict[str, Any], new_episode: np.ndarray) -> None:
         batch = self.preprocessor(preprocess_observation(obs))
+        step = {key: batch[key] for key in self.keys}
+        step[TOKENS] = self._encode(*(value[:, None] for value in step.values()))[:, 0]
         device = batch[OBS_STATE].device
-        self.history = self._histories.push(
-            {k: batch[k] for k in self.keys}, torch.as_tensor(new_episode, device=device)
-        )
+        self.history = self._histories.push(step, torch.as_tensor(new_episode, device=device))
         privileged = info[PRIVILEGED]
         if self._ema is not None:  # the critic needs the target the actions are smoothed into
             self._ema.start(obs[ENV_AGENT_POS], new_episode)
@@ -111,8 +123,8 @@ class PPOTrainer:
         self.cfg = cfg
         self.device = torch.device(cfg.device)
         ema_alpha = cfg.ema_alpha if cfg.action_space == "ema" else None
-        self.stream = EnvStream(envs, preprocessor, postprocessor, policy.config, ema_alpha)
-        self.eval_stream = EnvStream(eval_envs, preprocessor, postprocessor, policy.config, ema_alpha)
+        self.stream = EnvStream(envs, preprocessor, postprocessor, policy, ema_alpha)
+        self.eval_stream = EnvStream(eval_envs, preprocessor, postprocessor, policy, ema_alpha)
         self.preprocessor, self.postprocessor = preprocessor, postprocessor
         self.stream.reset(seed=cfg.seed)
         privileged_dim = self.stream.privileged.shape[1]
@@ -131,10 +143,12 @@ class PPOTrainer:
         """One rollout of `horizon` steps in every env, flattened, with advantages and returns."""
         ppo, stream, agent = self.cfg.ppo, self.stream, self.agent
         std = agent.log_std.exp()
+        stream.refresh()
+        history_keys = (*stream.keys, IS_PAD)
         steps = []
         for _ in range(ppo.horizon):
             history, privileged = stream.history, stream.privileged
-            mu, value = agent(history, privileged)
+            mu, value = agent.act(history, privileged)
             value = agent.value_norm.denormalize(value)
             action = mu + std * torch.randn_like(mu)
             reward, terminated, truncated, info = stream.step(action)
@@ -142,7 +156,7 @@ class PPOTrainer:
             reward_t = torch.as_tensor(reward, dtype=torch.float32, device=self.device)
             steps.append(
                 {
-                    **history,
+                    **{key: history[key] for key in history_keys},
                     PRIVILEGED: privileged,
                     "action": action,
                     "mu": mu,
@@ -154,7 +168,7 @@ class PPOTrainer:
                 }
             )
             self._track_episodes(reward, terminated | truncated, info)
-        last_value = agent.value_norm.denormalize(agent(stream.history, stream.privileged)[1])
+        last_value = agent.value_norm.denormalize(agent.act(stream.history, stream.privileged)[1])
         rollout = {key: torch.stack([step[key] for step in steps]) for key in steps[0]}
         advantages, returns = gae(
             rollout["reward"], rollout["value"], rollout["done"], last_value, ppo.gamma, ppo.lam
@@ -230,7 +244,7 @@ class PPOTrainer:
             active = np.ones(n, dtype=bool)
             episode_return, success = np.zeros(n), np.zeros(n, dtype=bool)
             while active.any():
-                mu, _ = self.agent.policy.action_mean_and_embedding(stream.history)
+                mu, _ = self.agent.act(stream.history, stream.privileged)
                 reward, terminated, truncated, info = stream.step(mu)
                 episode_return[active] += reward[active]
                 ended = (terminated | truncated) & active

@@ -1,9 +1,10 @@
 """The actor-critic: detached embedding, history padding as select_action pads, the EMA targets."""
 
 import numpy as np
+import pytest
 import torch
 from lerobot.utils.constants import OBS_STATE
-from rl_helpers import reach_config, tiny_actor
+from rl_helpers import reach_config, reach_trainer, tiny_actor
 
 from lerobot_hop.features import POINTCLOUD
 from lerobot_hop.rl.agent import ActorCritic, ObservationHistory
@@ -71,3 +72,32 @@ def test_ema_targets_move_a_fraction_towards_each_action():
     np.testing.assert_allclose(ema(np.array([[1.0, 1.0], [0.0, 2.0]])), [[0.25, 1.0], [1.5, 2.0]])
     ema.start(np.array([[9.0, 9.0], [5.0, 5.0]]), np.array([False, True]))  # env 1 restarts
     np.testing.assert_allclose(ema(np.zeros((2, 2))), [[0.1875, 0.75], [3.75, 3.75]])
+
+
+def test_acting_from_cached_tokens_equals_the_full_forward_once_refreshed(tmp_path):
+    trainer = reach_trainer(reach_config(tmp_path))
+    try:
+        stream, agent = trainer.stream, trainer.agent
+        for _ in range(agent.policy.config.n_obs_steps + 1):  # a full window, the oldest step dropped
+            stream.step(torch.zeros(stream.envs.num_envs, 23))
+
+        def check() -> None:
+            with torch.no_grad():
+                for cached, full in zip(
+                    agent.act(stream.history, stream.privileged),
+                    agent(stream.history, stream.privileged),
+                    strict=True,
+                ):
+                    torch.testing.assert_close(cached, full, rtol=1e-5, atol=1e-6)
+
+        check()
+        with torch.no_grad():  # an update changes the weights: the cached tokens are stale...
+            for p in agent.policy.parameters():
+                p.add_(0.05 * torch.randn_like(p))
+        with pytest.raises(AssertionError):
+            check()
+        stream.refresh()  # ...until re-encoded
+        check()
+    finally:
+        trainer.stream.envs.close()
+        trainer.eval_stream.envs.close()
