@@ -50,15 +50,19 @@ class ActorCritic(nn.Module):
 
     @torch.no_grad()
     def act(self, history: dict[str, Tensor], privileged: Tensor) -> tuple[Tensor, Tensor]:
-        """`forward`'s outputs from the history's cached token pairs (`TOKENS`): a step's pair depends
-        on that step alone, so acting encodes each observation once instead of the whole window."""
-        tokens = history[TOKENS]
-        mu = self.policy.model.decode(tokens, history[IS_PAD], last_only=True)[:, -1]
-        return mu, self._value(privileged, tokens[:, -1, 1])
+        """`forward`'s outputs from the history's cached token pairs (see `mean_action`)."""
+        return mean_action(self.policy, history), self._value(privileged, history[TOKENS][:, -1, 1])
 
     def _value(self, privileged: Tensor, embedding: Tensor) -> Tensor:
         critic_in = torch.cat([self.state_norm.normalize(privileged), embedding.detach()], dim=-1)
         return self.critic(critic_in).squeeze(-1)
+
+
+@torch.no_grad()
+def mean_action(policy: HOPPolicy, history: dict[str, Tensor]) -> Tensor:
+    """The policy's action mean (B, A) from a history's cached token pairs (`TOKENS`): a step's pair
+    depends on that step alone, so acting encodes each observation once, not the whole window."""
+    return policy.model.decode(history[TOKENS], history[IS_PAD], last_only=True)[:, -1]
 
 
 class ObservationHistory:

@@ -15,6 +15,7 @@ from collections import defaultdict, deque
 from pathlib import Path
 from typing import Any
 
+import draccus
 import numpy as np
 import torch
 from lerobot.configs import PreTrainedConfig
@@ -29,7 +30,7 @@ from lerobot_hop.features import ENV_AGENT_POS, POINTCLOUD
 from lerobot_hop.policies.hop.configuration_hop import HOPConfig
 from lerobot_hop.policies.hop.modeling_hop import HOPPolicy
 from lerobot_hop.policies.hop.processor_hop import make_hop_pre_post_processors
-from lerobot_hop.rl.agent import IS_PAD, TOKENS, ActorCritic, ObservationHistory
+from lerobot_hop.rl.agent import IS_PAD, TOKENS, ActorCritic, ObservationHistory, mean_action
 from lerobot_hop.rl.config import RLConfig
 from lerobot_hop.rl.ppo import (
     AdaptiveKLScheduler,
@@ -42,6 +43,7 @@ from lerobot_hop.rl.vec_env import PRIVILEGED, make_vector_env
 
 LAST = "last"
 RL_STATE = "rl_state.pt"
+RL_CONFIG = "rl_config.json"  # the run's full config, for evaluating its checkpoints later
 
 
 class EmaTargets:
@@ -116,6 +118,32 @@ class EnvStream:
             self._ema.start(obs[ENV_AGENT_POS], new_episode)
             privileged = np.concatenate([privileged, self._ema.targets], axis=1)
         self.privileged = torch.as_tensor(privileged, dtype=torch.float32, device=device)
+
+
+@torch.no_grad()
+def evaluate_policy(stream: EnvStream, policy: HOPPolicy, episodes: int, seed: int) -> dict[str, float]:
+    """Deterministic (mean-action) episodes, as lerobot-eval runs the saved policy; rounds of one
+    episode per env, seeded `seed`, `seed + 1`, ... so every policy meets the same episodes."""
+    n = stream.envs.num_envs
+    returns, successes = [], []
+    for round_ in range(math.ceil(episodes / n)):
+        stream.reset(seed=seed + round_ * n)
+        active = np.ones(n, dtype=bool)
+        episode_return, success = np.zeros(n), np.zeros(n, dtype=bool)
+        while active.any():
+            reward, terminated, truncated, info = stream.step(mean_action(policy, stream.history))
+            episode_return[active] += reward[active]
+            ended = (terminated | truncated) & active
+            if ended.any():
+                success[ended] = info["final_info"]["is_success"][ended]
+            active &= ~ended
+        returns += episode_return.tolist()
+        successes += success.tolist()
+    return {
+        "eval_return": float(np.mean(returns)),
+        "eval_success": float(np.mean(successes)),
+        "eval_episodes": len(returns),
+    }
 
 
 class PPOTrainer:
@@ -233,31 +261,9 @@ class PPOTrainer:
 
     # --- evaluation ---------------------------------------------------------------------------
 
-    @torch.no_grad()
     def evaluate(self) -> dict[str, float]:
-        """Deterministic (mean-action) episodes, as lerobot-eval runs the saved policy."""
-        stream = self.eval_stream
-        n = stream.envs.num_envs
-        returns, successes = [], []
-        for round_ in range(math.ceil(self.cfg.eval_episodes / n)):
-            stream.reset(seed=self.cfg.seed + 1_000_000 + round_ * n)  # apart from training seeds
-            active = np.ones(n, dtype=bool)
-            episode_return, success = np.zeros(n), np.zeros(n, dtype=bool)
-            while active.any():
-                mu, _ = self.agent.act(stream.history, stream.privileged)
-                reward, terminated, truncated, info = stream.step(mu)
-                episode_return[active] += reward[active]
-                ended = (terminated | truncated) & active
-                if ended.any():
-                    success[ended] = info["final_info"]["is_success"][ended]
-                active &= ~ended
-            returns += episode_return.tolist()
-            successes += success.tolist()
-        return {
-            "eval_return": float(np.mean(returns)),
-            "eval_success": float(np.mean(successes)),
-            "eval_episodes": len(returns),
-        }
+        seed = self.cfg.seed + 1_000_000  # apart from the training episodes' seeds
+        return evaluate_policy(self.eval_stream, self.agent.policy, self.cfg.eval_episodes, seed)
 
     # --- checkpoints --------------------------------------------------------------------------
 
@@ -422,6 +428,8 @@ def run(cfg: RLConfig, progress: bool = True) -> PPOTrainer:
     if cfg.resume and not last.exists():
         raise FileNotFoundError(f"--resume: no checkpoint at {last}")
     cfg.output_dir.mkdir(parents=True, exist_ok=True)
+    with draccus.config_type("json"), (cfg.output_dir / RL_CONFIG).open("w") as f:
+        draccus.dump(cfg, f, indent=2)
     torch.manual_seed(cfg.seed)
     # envs first: the workers fork before the policy (and any CUDA context) exists
     env_id = gym_id(cfg.env.type)

@@ -1,0 +1,216 @@
+"""HOP-init vs scratch vs scratch + EMA PPO (the paper's sample-efficiency comparison), then the
+robustness of the finetuned policies: train every arm x seed, evaluate, aggregate.
+
+python -m lerobot_hop.rl.compare --config lerobot_hop/rl/configs/cpu.yaml \\
+    --policy-path PRIOR/pretrained_model [--seeds 0 1 2] [--out outputs/rl_compare] \\
+    [--results results/cpu/rl.json] [--success-threshold 0.2] [--return-threshold R] \\
+    [--robustness-episodes 8] [--dry-run] [-- extra flags for every run, e.g. --total_env_steps=30000]
+
+Each run is `python -m lerobot_hop.rl` in its own process under OUT/<arm>/seed<k>; a finished run
+(a `done` marker) is skipped and an interrupted one resumed, so rerunning the command continues.
+Then every final checkpoint is evaluated nominally, with a weight-equal force on the held object,
+and on the held-out objects (same episode seeds for every arm). RESULTS gets, per arm and seed, the
+eval curves (env steps, success, return), the env steps to reach each threshold (null: not
+reached), and the robustness numbers; beside it a plot of the curves and a markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import draccus
+import numpy as np
+
+from lerobot_hop.envs.configs import gym_id
+from lerobot_hop.rl.config import RLConfig
+from lerobot_hop.rl.train import RL_CONFIG, EnvStream, evaluate_policy, load_policy
+from lerobot_hop.rl.vec_env import make_vector_env
+
+ARMS = {  # arm -> flags of `python -m lerobot_hop.rl`
+    "hop": ["--init=prior"],
+    "scratch": ["--init=scratch"],
+    "scratch_ema": ["--init=scratch", "--action_space=ema"],
+}
+CONDITIONS = {  # robustness condition -> env overrides (paper §5.2)
+    "nominal": [],
+    "disturbance": ["--env.disturbance=true"],
+    "heldout": ["--env.object_set=heldout"],
+}
+DONE = "done"
+
+
+def train_command(args: argparse.Namespace, arm: str, seed: int, extra: list[str]) -> list[str]:
+    run_dir = args.out / arm / f"seed{seed}"
+    command = [sys.executable, "-m", "lerobot_hop.rl", f"--config_path={args.config}"]
+    command += [*ARMS[arm], f"--seed={seed}", f"--output_dir={run_dir}", *extra]
+    if arm == "hop":
+        command.append(f"--policy_path={args.policy_path}")
+    if (run_dir / "checkpoints" / "last").exists():
+        command.append("--resume=true")
+    return command
+
+
+def evaluate_run(run_dir: Path, overrides: list[str], episodes: int) -> dict[str, float]:
+    """The run's last checkpoint, in its own action space, on its task with `overrides`."""
+    with draccus.config_type("json"):
+        cfg = draccus.parse(RLConfig, config_path=run_dir / RL_CONFIG, args=["--resume=true", *overrides])
+    envs = make_vector_env(gym_id(cfg.env.type), cfg.env.gym_kwargs, cfg.eval_envs)
+    try:
+        policy, preprocessor, postprocessor = load_policy(
+            cfg, str((run_dir / "checkpoints" / "last").resolve() / "pretrained_model")
+        )
+        ema_alpha = cfg.ema_alpha if cfg.action_space == "ema" else None
+        stream = EnvStream(envs, preprocessor, postprocessor, policy, ema_alpha)
+        return evaluate_policy(stream, policy, episodes, seed=2_000_000)
+    finally:
+        envs.close()
+
+
+def conditions(run_dir: Path) -> dict[str, list[str]]:
+    """The robustness conditions that exist for the run's task (the cabinet has no object to push)."""
+    env = json.loads((run_dir / RL_CONFIG).read_text())["env"]
+    return {name: flags for name, flags in CONDITIONS.items() if not flags or "object_set" in env}
+
+
+def eval_curve(run_dir: Path) -> dict[str, list[float]]:
+    with (run_dir / "eval.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    return {
+        "env_steps": [int(r["env_steps"]) for r in rows],
+        "success": [float(r["eval_success"]) for r in rows],
+        "return": [float(r["eval_return"]) for r in rows],
+    }
+
+
+def steps_to_threshold(env_steps: list[int], values: list[float], threshold: float | None) -> int | None:
+    """The first evaluated env step count at which `values` reach `threshold` (None: never)."""
+    if threshold is None:
+        return None
+    return next((steps for steps, value in zip(env_steps, values, strict=True) if value >= threshold), None)
+
+
+def summarise(runs: dict[str, dict[str, dict]]) -> list[dict]:
+    """Per arm: mean and std over seeds of the final success and return, the steps to each threshold
+    over the seeds that reached it, and the ratio of those steps to HOP's."""
+    rows = []
+    for arm, seeds in runs.items():
+        row: dict = {"arm": arm, "seeds": len(seeds)}
+        for key in ("success", "return"):
+            finals = [run["curve"][key][-1] for run in seeds.values()]
+            row[f"final_{key}"] = (float(np.mean(finals)), float(np.std(finals)))
+            reached = [run[f"steps_to_{key}"] for run in seeds.values() if run[f"steps_to_{key}"] is not None]
+            row[f"steps_to_{key}"] = float(np.mean(reached)) if reached else None
+            row[f"reached_{key}"] = len(reached)
+        for condition in CONDITIONS:
+            values = [
+                run["robustness"][condition]["eval_success"]
+                for run in seeds.values()
+                if condition in run["robustness"]
+            ]
+            row[f"{condition}_success"] = float(np.mean(values)) if values else None
+        rows.append(row)
+    hop = next((row for row in rows if row["arm"] == "hop"), None)
+    for row in rows:
+        for key in ("success", "return"):
+            ours, base = row[f"steps_to_{key}"], hop and hop[f"steps_to_{key}"]
+            row[f"steps_ratio_{key}"] = ours / base if ours and base else None
+    return rows
+
+
+def markdown_table(rows: list[dict]) -> str:
+    def fmt(value) -> str:
+        if value is None:
+            return "not reached"
+        if isinstance(value, tuple):
+            return f"{value[0]:.2f} ± {value[1]:.2f}"
+        return f"{value:.3g}" if isinstance(value, float) else str(value)
+
+    keys = [key for key in rows[0] if key != "arm"]
+    lines = ["| arm | " + " | ".join(keys) + " |", "|---" * (len(keys) + 1) + "|"]
+    lines += ["| " + " | ".join([row["arm"], *(fmt(row[key]) for key in keys)]) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
+def plot(runs: dict[str, dict[str, dict]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    for arm, seeds in runs.items():
+        for ax, key in zip(axes, ("success", "return"), strict=True):
+            length = min(len(run["curve"][key]) for run in seeds.values())
+            steps = next(iter(seeds.values()))["curve"]["env_steps"][:length]
+            values = np.array([run["curve"][key][:length] for run in seeds.values()])
+            mean, std = values.mean(0), values.std(0)
+            ax.plot(steps, mean, label=arm)
+            ax.fill_between(steps, mean - std, mean + std, alpha=0.2)
+            ax.set(xlabel="env steps", ylabel=f"eval {key}")
+    axes[0].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--config", type=Path, default=Path("lerobot_hop/rl/configs/cpu.yaml"))
+    parser.add_argument("--policy-path", required=True)
+    parser.add_argument("--arms", nargs="+", default=list(ARMS), choices=list(ARMS))
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    parser.add_argument("--out", type=Path, default=Path("outputs/rl_compare"))
+    parser.add_argument("--results", type=Path, default=Path("results/cpu/rl.json"))
+    parser.add_argument("--success-threshold", type=float, default=0.2)
+    parser.add_argument("--return-threshold", type=float, default=None)
+    parser.add_argument("--robustness-episodes", type=int, default=8)
+    parser.add_argument("--dry-run", action="store_true", help="print the training commands only")
+    argv = sys.argv[1:] if argv is None else argv
+    extra = argv[argv.index("--") + 1 :] if "--" in argv else []
+    args = parser.parse_args(argv[: argv.index("--")] if "--" in argv else argv)
+
+    runs: dict[str, dict[str, dict]] = {arm: {} for arm in args.arms}
+    for arm in args.arms:
+        for seed in args.seeds:
+            run_dir = args.out / arm / f"seed{seed}"
+            if (run_dir / DONE).exists():
+                continue
+            command = train_command(args, arm, seed, extra)
+            print(" ".join(command), flush=True)
+            if not args.dry_run:
+                subprocess.run(command, check=True)
+                (run_dir / DONE).touch()
+    if args.dry_run:
+        return
+    for arm in args.arms:
+        for seed in args.seeds:
+            run_dir = args.out / arm / f"seed{seed}"
+            curve = eval_curve(run_dir)
+            run = {"curve": curve}
+            for key, threshold in (("success", args.success_threshold), ("return", args.return_threshold)):
+                run[f"steps_to_{key}"] = steps_to_threshold(curve["env_steps"], curve[key], threshold)
+            run["robustness"] = {
+                name: evaluate_run(run_dir, overrides, args.robustness_episodes)
+                for name, overrides in conditions(run_dir).items()
+            }
+            runs[arm][f"seed{seed}"] = run
+    summary = summarise(runs)
+    args.results.parent.mkdir(parents=True, exist_ok=True)
+    thresholds = {"success": args.success_threshold, "return": args.return_threshold}
+    args.results.write_text(
+        json.dumps({"thresholds": thresholds, "runs": runs, "summary": summary}, indent=2)
+    )
+    args.results.with_suffix(".md").write_text(markdown_table(summary))
+    plot(runs, args.results.with_suffix(".png"))
+    print(markdown_table(summary))
+
+
+if __name__ == "__main__":
+    main()

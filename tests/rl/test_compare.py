@@ -1,0 +1,67 @@
+"""The comparison driver: thresholds, the per-arm summary, the run plan, robustness evaluation."""
+
+import pytest
+
+from lerobot_hop.rl.compare import main, markdown_table, steps_to_threshold, summarise
+
+
+def test_steps_to_threshold_is_the_first_evaluation_reaching_it():
+    steps, success = [10, 20, 30], [0.0, 0.3, 0.1]
+    assert steps_to_threshold(steps, success, 0.2) == 20
+    assert steps_to_threshold(steps, success, 0.3) == 20
+    assert steps_to_threshold(steps, success, 0.5) is None
+    assert steps_to_threshold(steps, success, None) is None
+
+
+def _run(success: list[float], steps_to: int | None, robust: float) -> dict:
+    curve = {"env_steps": [10, 20, 30], "success": success, "return": [-3.0, -2.0, -1.0]}
+    robustness = {name: {"eval_success": robust} for name in ("nominal", "disturbance", "heldout")}
+    return {"curve": curve, "steps_to_success": steps_to, "steps_to_return": None, "robustness": robustness}
+
+
+def test_summary_averages_seeds_and_relates_steps_to_hops():
+    runs = {
+        "hop": {"seed0": _run([0.0, 0.5, 1.0], 20, 0.5), "seed1": _run([0.5, 0.5, 0.5], 10, 0.25)},
+        "scratch": {"seed0": _run([0.0, 0.0, 0.5], 30, 0.0), "seed1": _run([0.0, 0.0, 0.0], None, 0.0)},
+    }
+    hop, scratch = summarise(runs)
+    assert hop["final_success"] == (0.75, 0.25)
+    assert hop["steps_to_success"] == 15 and hop["reached_success"] == 2
+    assert scratch["steps_to_success"] == 30 and scratch["reached_success"] == 1
+    assert scratch["steps_ratio_success"] == 2.0 and hop["steps_ratio_success"] == 1.0
+    assert hop["steps_to_return"] is None and scratch["steps_ratio_return"] is None
+    assert hop["disturbance_success"] == 0.375
+    table = markdown_table([hop, scratch])
+    assert table.splitlines()[2].startswith("| hop | 2 | 0.75 ± 0.25 |")
+    assert "not reached" in table
+
+
+def test_plan_trains_each_arm_and_seed_resumes_and_skips(tmp_path, capsys):
+    (tmp_path / "scratch" / "seed1" / "checkpoints" / "last").mkdir(parents=True)
+    (tmp_path / "scratch_ema" / "seed0").mkdir(parents=True)
+    (tmp_path / "scratch_ema" / "seed0" / "done").touch()
+    main(
+        [
+            "--policy-path=P",
+            f"--out={tmp_path}",
+            "--seeds",
+            "0",
+            "1",
+            "--dry-run",
+            "--",
+            "--total_env_steps=9",
+        ]
+    )
+    commands = capsys.readouterr().out.splitlines()
+    assert len(commands) == 5  # 3 arms x 2 seeds, one already done
+    assert all("--total_env_steps=9" in c for c in commands)  # the extra flags reach every run
+    hop = [c for c in commands if "--init=prior" in c]
+    assert len(hop) == 2 and all("--policy_path=P" in c for c in hop)
+    resumed = [c for c in commands if "--resume=true" in c]
+    assert len(resumed) == 1 and "scratch/seed1" in resumed[0]
+    assert sum("--action_space=ema" in c for c in commands) == 1
+
+
+def test_unknown_arm_is_refused():
+    with pytest.raises(SystemExit):
+        main(["--policy-path=P", "--arms", "dapg", "--dry-run"])
