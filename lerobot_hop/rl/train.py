@@ -315,6 +315,8 @@ class PPOTrainer:
         logger = RunLogger(cfg.output_dir, cfg.tensorboard)
         bar = tqdm(total=cfg.total_env_steps, initial=self.env_steps, unit="step", disable=not progress)
         next_eval = self.env_steps + cfg.eval_freq if cfg.eval_freq else math.inf
+        if self.env_steps == 0 and cfg.eval_freq:  # curves start at the initial policy
+            logger.log("eval", {"env_steps": 0, **self.evaluate()})
         next_save = self.env_steps + cfg.save_freq if cfg.save_freq else math.inf
         while self.env_steps < cfg.total_env_steps:
             row = self.train_epoch()

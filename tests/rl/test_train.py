@@ -127,7 +127,7 @@ def test_command_saves_lerobot_checkpoints_and_resumes(tmp_path):
     resumed = run(RLConfig(total_env_steps=48, resume=True, **common), progress=False)
     assert resumed.grad_steps == first.grad_steps + 2
     assert [r["env_steps"] for r in _rows(tmp_path / "train.csv")] == ["16", "32", "48"]
-    assert [r["env_steps"] for r in _rows(tmp_path / "eval.csv")] == ["16", "32", "48"]
+    assert [r["env_steps"] for r in _rows(tmp_path / "eval.csv")] == ["0", "16", "32", "48"]
     torch.testing.assert_close(
         resumed.agent.value_norm.count, first.agent.value_norm.count * 1.5, rtol=1e-3, atol=0
     )
