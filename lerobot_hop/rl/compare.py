@@ -47,9 +47,10 @@ DONE = "done"
 def train_command(args: argparse.Namespace, arm: str, seed: int, extra: list[str]) -> list[str]:
     run_dir = args.out / arm / f"seed{seed}"
     command = [sys.executable, "-m", "lerobot_hop.rl", f"--config_path={args.config}"]
-    command += [*ARMS[arm], f"--seed={seed}", f"--output_dir={run_dir}", *extra]
-    if arm == "hop":
-        command.append(f"--policy_path={args.policy_path}")
+    # every arm gets the prior's path: scratch arms take only its config and action scaling from it,
+    # so the arms differ in their initial weights (and action space) alone
+    command += [*ARMS[arm], f"--policy_path={args.policy_path}", f"--seed={seed}", f"--output_dir={run_dir}"]
+    command += extra
     if (run_dir / "checkpoints" / "last").exists():
         command.append("--resume=true")
     return command

@@ -55,8 +55,8 @@ def test_plan_trains_each_arm_and_seed_resumes_and_skips(tmp_path, capsys):
     commands = capsys.readouterr().out.splitlines()
     assert len(commands) == 5  # 3 arms x 2 seeds, one already done
     assert all("--total_env_steps=9" in c for c in commands)  # the extra flags reach every run
-    hop = [c for c in commands if "--init=prior" in c]
-    assert len(hop) == 2 and all("--policy_path=P" in c for c in hop)
+    assert sum("--init=prior" in c for c in commands) == 2
+    assert all("--policy_path=P" in c for c in commands)  # scratch arms: the prior's config and scaling
     resumed = [c for c in commands if "--resume=true" in c]
     assert len(resumed) == 1 and "scratch/seed1" in resumed[0]
     assert sum("--action_space=ema" in c for c in commands) == 1
