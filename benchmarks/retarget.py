@@ -11,8 +11,9 @@ fidelity only) and `default` (`RetargetConfig()`).
   from one shared trajectory), NLopt L-BFGS beside Levenberg-Marquardt: ms/frame (median, mean),
   evaluations/frame, mean objective and the worst per-frame objective ratio LM / NLopt;
 - sim in the loop: whole attempts with pruning off, frames/s on one core, per configuration;
-- attempts/minute: the job's local backend on `--workers`, one attempt per chunk, with each
-  configuration's pruning (so kept attempts, which run the whole clip, cost more than pruned ones);
+- attempts/minute: the job's local backend on `--workers`, one attempt per chunk, clips read from
+  hop-clip files (synthetic clips 100/0.., saved first), with each configuration's pruning (kept
+  attempts run the whole clip, so they cost more than pruned ones);
 - fidelity: synthetic clips generate_clip(0, i), i < --fidelity-clips, one worker: keep rate and
   the summary's contact keys over kept attempts (`lerobot_hop.retarget.contact`);
 - peak resident memory of the driver and of the largest worker.
@@ -23,8 +24,10 @@ from __future__ import annotations
 import argparse
 import json
 import resource
+import tempfile
 import time
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
@@ -109,10 +112,15 @@ def bench_sim_loop(clips, config: RetargetConfig) -> dict:
     return {"frames_per_s_per_core": frames / seconds, "frames": frames}
 
 
-def bench_attempts(num_clips: int, attempts: int, config: RetargetConfig, workers: int) -> dict:
+def bench_attempts(
+    num_clips: int, attempts: int, config: RetargetConfig, workers: int, clip_dir: Path
+) -> dict:
+    """Clips are read from hop-clip files in `clip_dir` (as a converted corpus is), so the figure
+    is retargeting's, not the synthetic generator's (~0.25 s per clip and worker)."""
+    paths = sorted(clip_dir.glob("*.npz"))[:num_clips]
     tasks = [
-        (ClipRef("synthetic", i, "100"), Chunk(i, a, a + 1))
-        for i in range(num_clips)
+        (ClipRef("clips", i, str(p)), Chunk(i, a, a + 1))
+        for i, p in enumerate(paths)
         for a in range(attempts)
     ]
     start = time.perf_counter()
@@ -170,12 +178,17 @@ def main() -> None:
         "default": default,
     }
     clips = [prepare_clip(generate_clip(100, i), default) for i in range(min(args.clips, 3))]
+    clip_dir = Path(tempfile.mkdtemp(prefix="hop_bench_clips_"))
+    for i in range(args.clips):
+        generate_clip(100, i).save(clip_dir / f"clip{i:03d}.npz")
     results: dict = {"optimizer": bench_optimizer(clips, default)}
     for name, config in configs.items():
         results[name] = {"fidelity": bench_fidelity(args.fidelity_clips, args.fidelity_attempts, config)}
         if name != "fingertips":
             results[name]["sim_in_the_loop"] = bench_sim_loop(clips, config)
-            results[name]["attempts"] = bench_attempts(args.clips, args.attempts, config, args.workers)
+            results[name]["attempts"] = bench_attempts(
+                args.clips, args.attempts, config, args.workers, clip_dir
+            )
     results["peak_rss_mb"] = {
         "driver": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "largest_worker": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024,
