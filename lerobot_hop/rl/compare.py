@@ -1,10 +1,12 @@
-"""HOP-init vs scratch vs scratch + EMA PPO (the paper's sample-efficiency comparison), then the
-robustness of the finetuned policies: train every arm x seed, evaluate, aggregate.
+"""HOP-init vs scratch vs scratch + EMA PPO (the paper's sample-efficiency comparison; optionally
+DAPG on demonstrations), then the robustness of the finetuned policies: train every arm x seed,
+evaluate, aggregate.
 
 python -m lerobot_hop.rl.compare --config lerobot_hop/rl/configs/cpu.yaml \\
     --policy-path PRIOR/pretrained_model [--seeds 0 1 2] [--out outputs/rl_compare] \\
     [--results results/cpu/rl.json] [--success-threshold 0.2] [--return-threshold R] \\
-    [--robustness-episodes 8] [--dry-run] [-- extra flags for every run, e.g. --total_env_steps=30000]
+    [--robustness-episodes 8] [--arms hop scratch scratch_ema dapg --dapg-root CORPUS/dataset]
+    [--dry-run] [-- extra flags for every run, e.g. --total_env_steps=30000]
 
 Each run is `python -m lerobot_hop.rl` in its own process under OUT/<arm>/seed<k>; a finished run
 (a `done` marker) is skipped and an interrupted one resumed, so rerunning the command continues.
@@ -31,11 +33,13 @@ from lerobot_hop.rl.config import RLConfig
 from lerobot_hop.rl.train import RL_CONFIG, EnvStream, evaluate_policy, load_policy
 from lerobot_hop.rl.vec_env import make_vector_env
 
-ARMS = {  # arm -> flags of `python -m lerobot_hop.rl`
+ARMS = {  # arm -> flags of `python -m lerobot_hop.rl` ("dapg" adds the demonstrations' flags)
     "hop": ["--init=prior"],
     "scratch": ["--init=scratch"],
     "scratch_ema": ["--init=scratch", "--action_space=ema"],
+    "dapg": ["--init=scratch"],
 }
+DEFAULT_ARMS = ["hop", "scratch", "scratch_ema"]
 CONDITIONS = {  # robustness condition -> env overrides (paper §5.2)
     "nominal": [],
     "disturbance": ["--env.disturbance=true"],
@@ -50,6 +54,8 @@ def train_command(args: argparse.Namespace, arm: str, seed: int, extra: list[str
     # every arm gets the prior's path: scratch arms take only its config and action scaling from it,
     # so the arms differ in their initial weights (and action space) alone
     command += [*ARMS[arm], f"--policy_path={args.policy_path}", f"--seed={seed}", f"--output_dir={run_dir}"]
+    if arm == "dapg":
+        command += [f"--dapg.dataset_root={args.dapg_root}", f"--dapg.repo_id={args.dapg_repo_id}"]
     command += extra
     if (run_dir / "checkpoints" / "last").exists():
         command.append("--resume=true")
@@ -165,7 +171,9 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("--config", type=Path, default=Path("lerobot_hop/rl/configs/cpu.yaml"))
     parser.add_argument("--policy-path", required=True)
-    parser.add_argument("--arms", nargs="+", default=list(ARMS), choices=list(ARMS))
+    parser.add_argument("--arms", nargs="+", default=DEFAULT_ARMS, choices=list(ARMS))
+    parser.add_argument("--dapg-root", help="demonstrations for the dapg arm (e.g. the retargeted corpus)")
+    parser.add_argument("--dapg-repo-id", default="local/hop")
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--out", type=Path, default=Path("outputs/rl_compare"))
     parser.add_argument("--results", type=Path, default=Path("results/cpu/rl.json"))
@@ -176,6 +184,8 @@ def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     extra = argv[argv.index("--") + 1 :] if "--" in argv else []
     args = parser.parse_args(argv[: argv.index("--")] if "--" in argv else argv)
+    if "dapg" in args.arms and not args.dapg_root:
+        parser.error("the dapg arm needs --dapg-root")
 
     runs: dict[str, dict[str, dict]] = {arm: {} for arm in args.arms}
     for arm in args.arms:

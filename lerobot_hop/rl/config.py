@@ -40,6 +40,20 @@ class PPOConfig:
 
 
 @dataclass
+class DAPGConfig:
+    """DAPG (HOP's closest baseline): PPO plus a behaviour-cloning term on demonstrations, e.g. the
+    retargeted corpus, weighted `weight * decay ** rollout` and dropped below `min_weight` (HOP's
+    dapg config: 0.1, 0.999, 0.002). The term is the policy's own L1 loss over 16-step windows."""
+
+    dataset_root: str | None = None  # a LeRobotDataset with the hop features; None: plain PPO
+    repo_id: str = "local/hop"
+    weight: float = 0.1
+    decay: float = 0.999
+    min_weight: float = 0.002
+    batch_size: int = 64
+
+
+@dataclass
 class RLConfig:
     # The task, as for lerobot-eval: --env.type=hop_open_cabinet, --env.disturbance=true, ...
     env: EnvConfig = field(default_factory=HopGraspLiftEnv)
@@ -66,6 +80,7 @@ class RLConfig:
     seed: int = 0
     tensorboard: bool = True  # also write TensorBoard events when the package is installed
     ppo: PPOConfig = field(default_factory=PPOConfig)
+    dapg: DAPGConfig = field(default_factory=DAPGConfig)
 
     def __post_init__(self) -> None:
         if self.init not in INITS:

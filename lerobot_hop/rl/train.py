@@ -19,6 +19,8 @@ import draccus
 import numpy as np
 import torch
 from lerobot.configs import PreTrainedConfig
+from lerobot.datasets import LeRobotDataset, LeRobotDatasetMetadata
+from lerobot.datasets.factory import resolve_delta_timestamps
 from lerobot.envs.utils import env_to_policy_features, preprocess_observation
 from lerobot.policies.factory import make_pre_post_processors
 from lerobot.utils.constants import ACTION, OBS_STATE
@@ -28,6 +30,7 @@ from tqdm import tqdm
 from lerobot_hop.envs.configs import gym_id
 from lerobot_hop.features import ENV_AGENT_POS, POINTCLOUD
 from lerobot_hop.policies.hop.configuration_hop import HOPConfig
+from lerobot_hop.policies.hop.fast_reader import WindowedDataset
 from lerobot_hop.policies.hop.modeling_hop import HOPPolicy
 from lerobot_hop.policies.hop.processor_hop import make_hop_pre_post_processors
 from lerobot_hop.rl.agent import IS_PAD, TOKENS, ActorCritic, ObservationHistory, mean_action
@@ -161,6 +164,8 @@ class PPOTrainer:
         self.scheduler = AdaptiveKLScheduler(cfg.ppo.kl_target, cfg.ppo.min_lr, cfg.ppo.max_lr)
         self.lr = cfg.ppo.lr
         self.env_steps = self.grad_steps = self.epoch = 0
+        self.demos = demo_windows(cfg, policy) if cfg.dapg.dataset_root else None
+        policy.train()  # acting ignores the mode; DAPG's term is then exactly the training loss
         self.episode_return = np.zeros(envs.num_envs)
         self.finished: deque[tuple[float, bool]] = deque(maxlen=100)  # (return, success) per episode
 
@@ -242,6 +247,11 @@ class PPOTrainer:
                     ppo.clip,
                 )
                 loss = 0.5 * ppo.critic_coef * critic_loss + (0.0 if warmup else actor_loss)
+                bc_weight = self.dapg_weight() if self.demos is not None and not warmup else 0.0
+                if bc_weight > 0:
+                    bc_loss = self._bc_loss()
+                    loss = loss + bc_weight * bc_loss
+                    stats["bc_loss"].append(bc_loss.item())
                 self.optimizer.zero_grad(set_to_none=True)  # frozen actor: no grad, Adam skips it
                 loss.backward()
                 grad_norm = torch.nn.utils.clip_grad_norm_(agent.parameters(), ppo.grad_norm)
@@ -258,6 +268,16 @@ class PPOTrainer:
                 group["lr"] = self.lr
         self.epoch += 1
         return {key: float(np.mean(values)) for key, values in stats.items()}
+
+    def dapg_weight(self) -> float:
+        dapg = self.cfg.dapg
+        weight = dapg.weight * dapg.decay**self.epoch
+        return weight if weight >= dapg.min_weight else 0.0
+
+    def _bc_loss(self) -> Tensor:
+        """The policy's L1 loss on a random batch of demonstration windows."""
+        rows = torch.randint(len(self.demos), (self.cfg.dapg.batch_size,))
+        return self.agent.policy.forward(self.preprocessor(self.demos.batch(rows)))[0]
 
     # --- evaluation ---------------------------------------------------------------------------
 
@@ -397,6 +417,15 @@ class RunLogger:
             handle.close()
         if self.writer is not None:
             self.writer.close()
+
+
+def demo_windows(cfg: RLConfig, policy: HOPPolicy) -> WindowedDataset:
+    """The DAPG demonstrations as the policy's 16-step training windows, gathered in memory."""
+    meta = LeRobotDatasetMetadata(cfg.dapg.repo_id, root=cfg.dapg.dataset_root)
+    delta_timestamps = resolve_delta_timestamps(policy.config, meta)
+    return WindowedDataset(
+        LeRobotDataset(cfg.dapg.repo_id, root=cfg.dapg.dataset_root, delta_timestamps=delta_timestamps)
+    )
 
 
 def scratch_config(cfg: RLConfig, **overrides) -> HOPConfig:

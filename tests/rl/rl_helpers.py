@@ -4,12 +4,25 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
+from lerobot.datasets import LeRobotDataset
 
 from lerobot_hop.envs.configs import HopGraspLiftEnv
-from lerobot_hop.features import ENV_AGENT_POS, ENV_ENVIRONMENT_STATE, ENV_POINTCLOUD, NUM_POINTS
+from lerobot_hop.features import (
+    ACTION,
+    ENV_AGENT_POS,
+    ENV_ENVIRONMENT_STATE,
+    ENV_POINTCLOUD,
+    ENVIRONMENT_STATE,
+    FPS,
+    NUM_POINTS,
+    POINTCLOUD,
+    ROBOT_TYPE,
+    STATE,
+    dataset_features,
+)
 from lerobot_hop.policies.hop.modeling_hop import HOPPolicy
 from lerobot_hop.policies.hop.processor_hop import make_hop_pre_post_processors
-from lerobot_hop.rl.config import PPOConfig, RLConfig
+from lerobot_hop.rl.config import DAPGConfig, PPOConfig, RLConfig
 from lerobot_hop.rl.train import PPOTrainer, scratch_config
 from lerobot_hop.rl.vec_env import make_vector_env
 from lerobot_hop.robot import joint_limits
@@ -17,6 +30,7 @@ from lerobot_hop.robot import joint_limits
 REACH_ID = "gym_hop_test/Reach-v0"
 REACH_STEPS = 16
 GOAL = 0.4  # the goal posture, in joint-limit-normalised units, for every joint
+DEMOS_ID = "local/reach_demos"
 
 
 class ReachEnv(gym.Env):
@@ -76,7 +90,7 @@ def tiny_actor(cfg: RLConfig) -> tuple[HOPPolicy, object, object]:
     return HOPPolicy(config), preprocessor, postprocessor
 
 
-def reach_config(tmp_path, **ppo) -> RLConfig:
+def reach_config(tmp_path, dapg: DAPGConfig | None = None, **ppo) -> RLConfig:
     ppo_defaults = dict(
         lr=3e-4, max_lr=3e-3, min_lr=1e-5, horizon=16, minibatch_size=32, epochs=4, critic_warmup_steps=0
     )
@@ -90,6 +104,7 @@ def reach_config(tmp_path, **ppo) -> RLConfig:
         output_dir=tmp_path,
         tensorboard=False,
         ppo=PPOConfig(**{**ppo_defaults, **ppo}),
+        dapg=dapg or DAPGConfig(),
     )
 
 
@@ -99,3 +114,28 @@ def reach_trainer(cfg: RLConfig) -> PPOTrainer:
     envs = make_vector_env(REACH_ID, {}, cfg.num_envs)
     eval_envs = make_vector_env(REACH_ID, {}, cfg.eval_envs)
     return PPOTrainer(cfg, envs, eval_envs, policy, preprocessor, postprocessor)
+
+
+def write_reach_demos(root, episodes: int = 2) -> None:
+    """Expert demos of the reach env (the action is the goal posture) as a hop-feature LeRobotDataset."""
+    dataset = LeRobotDataset.create(
+        repo_id=DEMOS_ID,
+        fps=FPS,
+        features=dataset_features(),
+        root=root,
+        robot_type=ROBOT_TYPE,
+        use_videos=False,
+    )
+    env = ReachEnv()
+    for seed in range(episodes):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(REACH_STEPS):
+            frame = {
+                STATE: obs[ENV_AGENT_POS],
+                POINTCLOUD: obs[ENV_POINTCLOUD],
+                ENVIRONMENT_STATE: obs[ENV_ENVIRONMENT_STATE],
+            }
+            dataset.add_frame(frame | {ACTION: env.goal.astype(np.float32), "task": "reach"})
+            obs, *_ = env.step(env.goal)
+        dataset.save_episode()
+    dataset.finalize()

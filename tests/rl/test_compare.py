@@ -62,6 +62,20 @@ def test_plan_trains_each_arm_and_seed_resumes_and_skips(tmp_path, capsys):
     assert sum("--action_space=ema" in c for c in commands) == 1
 
 
-def test_unknown_arm_is_refused():
+def test_dapg_arm_needs_and_gets_its_demonstrations(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["--policy-path=P", "--arms", "dapg", "--dry-run"])
+    main(
+        [
+            "--policy-path=P",
+            f"--out={tmp_path}",
+            "--arms",
+            "dapg",
+            "--dapg-root=D",
+            "--seeds",
+            "0",
+            "--dry-run",
+        ]
+    )
+    (command,) = capsys.readouterr().out.splitlines()
+    assert "--init=scratch" in command and "--dapg.dataset_root=D" in command

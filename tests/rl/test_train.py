@@ -14,7 +14,7 @@ from lerobot.configs import PreTrainedConfig
 from lerobot.envs.utils import preprocess_observation
 from lerobot.policies.factory import make_policy, make_pre_post_processors
 from lerobot.utils.constants import ACTION, OBS_STATE
-from rl_helpers import TINY, reach_config, reach_trainer
+from rl_helpers import DEMOS_ID, TINY, reach_config, reach_trainer, write_reach_demos
 
 import lerobot_hop.rl
 from lerobot_hop.envs.configs import HopGraspLiftEnv, gym_id
@@ -22,8 +22,8 @@ from lerobot_hop.features import ENV_AGENT_POS, ENV_ENVIRONMENT_STATE, ENV_POINT
 from lerobot_hop.policies.hop.modeling_hop import HOPPolicy
 from lerobot_hop.policies.hop.processor_hop import make_hop_pre_post_processors
 from lerobot_hop.rl.agent import ObservationHistory
-from lerobot_hop.rl.config import PPOConfig, RLConfig
-from lerobot_hop.rl.train import load_policy, run, scratch_config
+from lerobot_hop.rl.config import DAPGConfig, PPOConfig, RLConfig
+from lerobot_hop.rl.train import demo_windows, load_policy, run, scratch_config
 from lerobot_hop.rl.vec_env import PRIVILEGED, make_vector_env
 
 
@@ -188,3 +188,30 @@ def test_prior_loads_its_weights_and_scratch_only_its_config(tmp_path):
         )
         assert weights_equal == same_weights
         torch.testing.assert_close(postprocessor(action), torch.tensor([[-0.5] * 12 + [1.5] * 11]))
+
+
+def test_dapg_term_pulls_the_actor_towards_the_demonstrations(tmp_path):
+    write_reach_demos(tmp_path / "demos")
+    dapg = DAPGConfig(dataset_root=str(tmp_path / "demos"), repo_id=DEMOS_ID, weight=1.0, decay=0.9)
+    demo_losses = {}
+    for name, dapg_cfg in (("ppo", None), ("dapg", dapg)):
+        torch.manual_seed(0)
+        cfg = reach_config(tmp_path / name, dapg=dapg_cfg)
+        trainer = reach_trainer(cfg)
+        try:
+            windows = demo_windows(reach_config(tmp_path, dapg=dapg), trainer.agent.policy)
+            batch = trainer.preprocessor(windows.batch(torch.arange(len(windows))))
+            trainer.agent.policy.eval()  # no proprio noise: the same loss before and after
+            before = trainer.agent.policy.forward(batch)[0].item()
+            trainer.agent.policy.train()
+            rows = [trainer.train_epoch() for _ in range(3)]
+            trainer.agent.policy.eval()
+            demo_losses[name] = (before, trainer.agent.policy.forward(batch)[0].item())
+        finally:
+            _close(trainer)
+        assert ("bc_loss" in rows[0]) == (name == "dapg")
+    assert trainer.dapg_weight() == pytest.approx(0.9**3)  # decays per rollout
+    (ppo_before, ppo_after), (dapg_before, dapg_after) = demo_losses["ppo"], demo_losses["dapg"]
+    assert dapg_before == pytest.approx(ppo_before)  # same seed, same start
+    # measured: demo L1 0.380 -> 0.356 with the term, 0.380 -> 0.379 without
+    assert dapg_after < dapg_before - 0.015 and dapg_after < ppo_after - 0.015, demo_losses
