@@ -230,6 +230,8 @@ class PPOTrainer:
         old_std = agent.log_std.exp().detach()
         history_keys = [*self.stream.keys, IS_PAD]
         stats: dict[str, list[float]] = defaultdict(list)
+        if self.demos is not None:  # a fixed set of log columns, even while the term is off
+            stats["bc_loss"] = []
         for _ in range(ppo.epochs):
             kls = []
             for idx in torch.randperm(len(returns), device=self.device).split(ppo.minibatch_size):
@@ -267,7 +269,7 @@ class PPOTrainer:
             for group in self.optimizer.param_groups:
                 group["lr"] = self.lr
         self.epoch += 1
-        return {key: float(np.mean(values)) for key, values in stats.items()}
+        return {key: float(np.mean(values)) if values else math.nan for key, values in stats.items()}
 
     def dapg_weight(self) -> float:
         dapg = self.cfg.dapg

@@ -2,6 +2,7 @@
 command end to end (LeRobot checkpoints, logs, resume)."""
 
 import csv
+import math
 from pathlib import Path
 
 import draccus
@@ -207,10 +208,13 @@ def test_dapg_term_pulls_the_actor_towards_the_demonstrations(tmp_path):
             rows = [trainer.train_epoch() for _ in range(3)]
             trainer.agent.policy.eval()
             demo_losses[name] = (before, trainer.agent.policy.forward(batch)[0].item())
+            assert ("bc_loss" in rows[0]) == (name == "dapg")
+            if name == "dapg":
+                assert trainer.dapg_weight() == pytest.approx(0.9**3)  # decays per rollout
+                cfg.ppo.critic_warmup_steps = 10**6  # a warm-up rollout keeps the column (fixed CSV header)
+                assert math.isnan(trainer.update(trainer.collect())["bc_loss"])
         finally:
             _close(trainer)
-        assert ("bc_loss" in rows[0]) == (name == "dapg")
-    assert trainer.dapg_weight() == pytest.approx(0.9**3)  # decays per rollout
     (ppo_before, ppo_after), (dapg_before, dapg_after) = demo_losses["ppo"], demo_losses["dapg"]
     assert dapg_before == pytest.approx(ppo_before)  # same seed, same start
     # measured: demo L1 0.380 -> 0.356 with the term, 0.380 -> 0.379 without
