@@ -108,7 +108,7 @@ def write_report(
     fig, (bars, hist) = plt.subplots(1, 2, figsize=(9, 3.5))
     names = ["overall", *FINGERS]
     shares = [summary["contact_preserved"][n] for n in names]
-    bars.bar(names, [np.nan if s is None else s for s in shares])
+    bars.bar(names, [0.0 if s is None else s for s in shares])  # no contact frames: no bar
     for i, n in enumerate(names):
         bars.text(i, 0.02, f"{summary['contact_frames'][n]} fr", ha="center", fontsize=7, color="w")
     bars.set_ylim(0, 1)
@@ -118,6 +118,9 @@ def write_report(
     if touching.any():
         hist.hist(kept_contacts.robot_distance[touching] * 100, bins=40, alpha=0.7, label="robot tip")
         hist.hist(kept_contacts.human_distance[touching] * 100, bins=40, alpha=0.5, label="human tip")
+    else:
+        hist.text(0.5, 0.5, "no human contact frames", ha="center", transform=hist.transAxes)
+        hist.set_xlim(0, 3)
     hist.axvline(summary["robot_threshold_m"] * 100, color="k", ls="--", label="preserved below")
     hist.set_xlabel("tip distance to the object during human contact (cm)")
     hist.legend(fontsize=7)
