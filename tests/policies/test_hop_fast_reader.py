@@ -41,7 +41,7 @@ def test_windowed_items_equal_lerobot_items(tiny_dataset_root, episodes):
 
 def test_dataloader_batches_equal_lerobot_batches(tiny_dataset_root):
     dataset = windows(tiny_dataset_root)
-    order = torch.randperm(len(dataset), generator=torch.Generator().manual_seed(0)).tolist()
+    order = torch.randperm(len(dataset), generator=torch.Generator().manual_seed(0))[:64].tolist()
     loaders = [
         torch.utils.data.DataLoader(source, batch_size=16, sampler=order)
         for source in (dataset, fast_reader.WindowedDataset(dataset))

@@ -204,22 +204,23 @@ def test_bc_finetune_from_checkpoint_on_dataset_with_other_stats(trained_checkpo
 
 @pytest.mark.skipif("hop_grasp_lift" not in EnvConfig.get_known_choices(), reason="hop envs not installed")
 def test_lerobot_eval_runs_the_checkpoint_closed_loop(trained_checkpoint, tmp_path):
-    """lerobot-eval drives select_action step by step in the MuJoCo grasp-lift task (a short episode)."""
+    """lerobot-eval drives select_action step by step in the MuJoCo grasp-lift task, two envs batched
+    (short episodes)."""
     command = [
         str(Path(sys.executable).with_name("lerobot-eval")),
         f"--policy.path={trained_checkpoint}",
         "--policy.device=cpu",
         "--env.type=hop_grasp_lift",
         "--env.episode_length=20",
-        "--eval.n_episodes=1",
-        "--eval.batch_size=1",
+        "--eval.n_episodes=2",
+        "--eval.batch_size=2",
         f"--output_dir={tmp_path}",
     ]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     result = subprocess.run(command, capture_output=True, text=True, timeout=240, env=env)
     assert result.returncode == 0, result.stderr[-5000:]
     overall = json.loads((tmp_path / "eval_info.json").read_text())["overall"]
-    assert overall["n_episodes"] == 1 and math.isfinite(overall["avg_sum_reward"])
+    assert overall["n_episodes"] == 2 and math.isfinite(overall["avg_sum_reward"])
 
 
 def test_joint_limit_scaling_survives_finetuning_with_other_stats(tiny_dataset_root, tmp_path):
