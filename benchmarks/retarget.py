@@ -26,6 +26,7 @@ import json
 import resource
 import tempfile
 import time
+from collections import Counter
 from dataclasses import replace
 from pathlib import Path
 
@@ -141,17 +142,25 @@ def bench_attempts(
 
 
 def bench_fidelity(num_clips: int, attempts: int, config: RetargetConfig) -> dict:
-    traces, kept, total = [], 0, 0
+    traces, reasons, clips_kept = [], Counter(), 0
     for index in range(num_clips):
         retargeter = ClipRetargeter(prepare_clip(generate_clip(0, index), config), config)
+        kept_before = len(traces)
         for attempt in range(attempts):
             result = retargeter.run(retargeter.setup(attempt_seed(0, index, attempt)))
-            total += 1
+            reasons[result.metrics["reason"]] += 1
             if result.metrics["kept"]:
-                kept += 1
                 traces.append(ContactTrace.from_arrays(result.contacts))
+        clips_kept += len(traces) > kept_before
     summary = contact_summary(ContactTrace.concatenate(traces), config.contact)
-    return {"attempts": total, "keep_rate": kept / total, **summary}
+    total = sum(reasons.values())
+    return {
+        "attempts": total,
+        "keep_rate": len(traces) / total,
+        "reasons": dict(reasons),
+        "clips_with_episodes": clips_kept,
+        **summary,
+    }
 
 
 def _pct(x) -> str:
@@ -211,6 +220,7 @@ def main() -> None:
         ("  simulated frames per attempt", lambda r: f"{r['attempts']['frames_per_attempt']:.0f}"),
         ("fidelity: attempts", lambda r: f"{r['fidelity']['attempts']}"),
         ("keep rate (fidelity clips)", lambda r: _pct(r["fidelity"]["keep_rate"])),
+        ("  clips with an episode", lambda r: f"{r['fidelity']['clips_with_episodes']}"),
         ("contact frames preserved", lambda r: _pct(r["fidelity"]["contact_preserved"]["overall"])),
         *(
             (f"  {finger}", lambda r, f=finger: _pct(r["fidelity"]["contact_preserved"][f]))
