@@ -249,7 +249,7 @@ def main() -> None:
         results["default"]["attempts"]["attempts_per_minute"]
         / results["reference"]["attempts"]["attempts_per_minute"]
     )
-    print(f"attempts/min default / reference: {speedup:.1f}x")
+    print(f"attempts/min default / reference configuration (both on this code): {speedup:.1f}x")
     mem = results["peak_rss_mb"]
     print(f"peak memory {mem['driver']:.0f} MB driver, {mem['largest_worker']:.0f} MB largest worker")
     print(json.dumps(results))

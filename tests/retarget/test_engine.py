@@ -45,7 +45,7 @@ def test_gradient_matches_finite_differences():
 def test_tracks_reachable_motion_within_a_centimetre():
     (result,) = run_attempts(motion_clip(robot_motion(60)))
     assert result.metrics["kept"], result.metrics
-    errors = result.errors  # every keypoint at every step, simulated robot vs targets
+    errors = result.errors  # every fingertip at every step, simulated robot vs targets
     assert np.median(errors) < 0.01 and np.percentile(errors, 95) < 0.02, (
         np.median(errors),
         np.percentile(errors, 95),
