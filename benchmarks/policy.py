@@ -344,7 +344,7 @@ def main() -> None:
     CLOCK[0] = time.process_time if clock == "cpu" else time.perf_counter
     torch.set_num_threads(args.threads)
     paths = [next(iter(TRAIN_PATHS)), list(TRAIN_PATHS)[-1]] if args.quick else list(TRAIN_PATHS)
-    steps, rounds, calls = (5, 1, 100) if args.quick else (15, 2, 300)
+    steps, rounds, calls = (8, 1, 100) if args.quick else (15, 2, 300)
 
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
