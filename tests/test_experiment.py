@@ -115,7 +115,11 @@ def test_loss_curve_reads_lerobot_train_logs(tmp_path):
 @pytest.mark.slow
 def test_ci_scale_end_to_end_then_cached(tmp_path):
     """The real chain at toy size; a second invocation finds every unit done and reruns nothing."""
-    command = [sys.executable, "-m", "lerobot_hop.experiment", "--scale=ci", f"--output_dir={tmp_path}"]
+    published = tmp_path / "published"
+    command = [
+        sys.executable, "-m", "lerobot_hop.experiment", "--scale=ci", f"--output_dir={tmp_path}",
+        f"--publish_dir={published}",
+    ]  # fmt: skip
     first = subprocess.run(command, capture_output=True, text=True, timeout=1200)
     assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
     results = json.loads((tmp_path / "results.json").read_text())
@@ -126,8 +130,9 @@ def test_ci_scale_end_to_end_then_cached(tmp_path):
         assert 0.0 <= entry["success_rate"] <= 1.0
         assert entry["n_episodes"] == cfg.eval.n_episodes
         assert entry["final_train_loss"] is not None
-    for png in ("success_vs_demos.png", "conditions.png", "loss_curves.png"):
-        assert (tmp_path / png).stat().st_size > 0
+    for name in ("success_vs_demos.png", "conditions.png", "loss_curves.png", "results.md"):
+        assert (tmp_path / name).stat().st_size > 0
+        assert (published / name).read_bytes() == (tmp_path / name).read_bytes()
     units, _ = build_plan(cfg)
     stamps = {u.done: u.done.stat().st_mtime_ns for u in units}
     second = subprocess.run(command, capture_output=True, text=True, timeout=600)

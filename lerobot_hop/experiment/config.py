@@ -81,6 +81,7 @@ class EvalConfig:
 class ExperimentConfig:
     scale: str = "demo"
     output_dir: Path | None = None  # default: outputs/experiment/<scale>
+    publish_dir: Path | None = None  # also copy results.json/.md and the plots here (e.g. results/cpu)
     device: str = "cpu"  # training and evaluation device (cuda on a GPU machine)
     corpus: CorpusConfig = field(default_factory=CorpusConfig)
     pretrain: TrainingConfig = field(default_factory=TrainingConfig)

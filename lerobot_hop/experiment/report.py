@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 from collections import defaultdict
 from pathlib import Path
 
@@ -177,5 +178,9 @@ def write_report(cfg: ExperimentConfig, runs: list[Run]) -> dict:
     }
     (out / "results.json").write_text(json.dumps(results, indent=2))
     (out / "results.md").write_text(markdown(cfg, entries))
-    plot(cfg, entries, runs, out)
+    written = [out / "results.json", out / "results.md", *plot(cfg, entries, runs, out)]
+    if cfg.publish_dir is not None:
+        cfg.publish_dir.mkdir(parents=True, exist_ok=True)
+        for path in written:
+            shutil.copy2(path, cfg.publish_dir / path.name)
     return results

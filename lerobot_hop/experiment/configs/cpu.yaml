@@ -1,5 +1,6 @@
 # The README's results on a 2-core CPU (runnable in parts: finished runs are cached).
 scale: cpu
+publish_dir: results/cpu
 corpus: {num_clips: 64, attempts: 16, chunk_size: 4}
 pretrain: {steps: 4000, batch_size: 64, log_freq: 100, lr: 3.0e-4, scheduler: cosine}
 bc: {steps: 2000, batch_size: 64, log_freq: 100, lr: 3.0e-4, scheduler: cosine}
