@@ -155,6 +155,13 @@ def test_depth_variant_trains_and_is_causal():
     after, _ = policy.model(batch["observation.state"], batch["observation.images.depth"])
     torch.testing.assert_close(after[:, :9], before[:, :9], rtol=0, atol=1e-5)
     assert (after[:, 9:] - before[:, 9:]).abs().max() > 1e-4
+    # Closed loop with unbatched depth images (a single env): the cached history gives the window's action.
+    steps = [{k: batch[k][0, i] for k in ("observation.state", "observation.images.depth")} for i in range(3)]
+    for step in steps:
+        step["observation.state"] = step["observation.state"][None]
+        online = policy.select_action(step)
+    window = {k: batch[k][:1, :3] for k in ("observation.state", "observation.images.depth")}
+    torch.testing.assert_close(online, policy.predict_action_chunk(window)[:, -1])
 
 
 def test_missing_object_observation_is_rejected():
