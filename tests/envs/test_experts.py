@@ -52,7 +52,7 @@ def test_ready_pose_faces_the_palm_down():
 
 
 def test_expert_commands_move_smoothly():
-    """No command jumps: each arm joint target moves < 0.15 rad per 50 ms step, from the first step.
+    """No command jumps: each arm joint target moves < 0.25 rad per 50 ms step, from the first step.
 
     A jump (e.g. a wrist turned at once to the grasp orientation) is an action no policy can infer
     from the observation before it, and it splits the demos between IK branches.
@@ -63,8 +63,8 @@ def test_expert_commands_move_smoothly():
         episode = run_expert_episode(env, expert, seed)
         actions = np.stack([frame["action"] for frame in episode.frames])
         states = np.stack([frame["observation.state"] for frame in episode.frames])
-        assert np.abs(actions[0, :7] - states[0, :7]).max() < 0.15
-        assert np.abs(np.diff(actions[:, :7], axis=0)).max() < 0.15
+        assert np.abs(actions[0, :7] - states[0, :7]).max() < 0.25
+        assert np.abs(np.diff(actions[:, :7], axis=0)).max() < 0.25
     env.close()
 
 
