@@ -124,6 +124,9 @@ class RetargetScene:
         self._geom_code[list(self.forbidden)] = 2
         self._table_geoms = {n: named[n] for n in ("table", "table_base")}
         self._table_z = {n: float(self.model.geom_pos[g][2]) for n, g in self._table_geoms.items()}
+        # The table was compiled unrotated, so MuJoCo would take its orientation from the world body
+        # (geom_sameframe) and ignore the yaw that reset() writes into geom_quat.
+        self.model.geom_sameframe[list(self._table_geoms.values())] = 0
 
     def reset(self, q0: np.ndarray, table_xy: tuple[float, float], table_yaw: float, object_pose: np.ndarray):
         """Place the table, the object and the robot (at rest at q0, servos holding q0)."""
