@@ -2,7 +2,10 @@
 
 Frame j of an episode pairs the observation at control step j (simulated joint state φ[j], object
 point cloud) with the action sent next (the servo targets of step j+1), so a T-step trajectory
-gives T-1 frames. Provenance (source clip, attempt seed, tracking error) is kept per episode in
+gives T-1 frames. Depth images, when the job rendered them, are frame j's observation too: 1-channel
+8-bit PNG frames under `observation.image`, read back as LeRobot reads any image ((1, H, W) in
+[0, 1], level/255), which is what lerobot-eval makes of the tasks' `pixels`. Provenance (source
+clip, attempt seed, tracking error) is kept per episode in
 `meta/hop_provenance.parquet`, every attempt's metrics (kept or not) in `meta/hop_attempts.parquet`;
 both travel with the dataset to the Hub. Where the provenance holds the source clip's observation
 masks (one bool per control step), the card says how much of the data was interpolated.
@@ -22,6 +25,7 @@ import pandas as pd
 
 from lerobot_hop.features import (
     ACTION,
+    DEPTH_IMAGE,
     ENVIRONMENT_STATE,
     FPS,
     POINTCLOUD,
@@ -46,6 +50,7 @@ class Episode:
     pointclouds: np.ndarray  # (T, P, 3) object points, robot base frame
     task: str
     provenance: dict
+    depth: np.ndarray | None = None  # (T, S, S) uint8 depth images (envs.base.encode_depth)
 
 
 @contextlib.contextmanager
@@ -90,16 +95,18 @@ def _write_episodes(
     license: str,
 ) -> None:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from PIL import Image
 
     dataset = None
     provenance = []
     for episode in episodes:
         if dataset is None:
             num_points = episode.pointclouds.shape[1]
+            depth_size = None if episode.depth is None else episode.depth.shape[-1]
             dataset = LeRobotDataset.create(
                 repo_id,
                 FPS,
-                dataset_features(num_points),
+                dataset_features(num_points, depth_size=depth_size),
                 root=staging,
                 robot_type=ROBOT_TYPE,
                 use_videos=False,
@@ -108,25 +115,38 @@ def _write_episodes(
         actions = episode.actions.astype(np.float32)
         clouds = episode.pointclouds.astype(np.float32)
         for j in range(len(states) - 1):
-            dataset.add_frame(
-                {
-                    STATE: states[j],
-                    ACTION: actions[j + 1],
-                    POINTCLOUD: clouds[j],
-                    ENVIRONMENT_STATE: clouds[j].reshape(-1),
-                    "task": episode.task,
-                }
-            )
+            frame = {
+                STATE: states[j],
+                ACTION: actions[j + 1],
+                POINTCLOUD: clouds[j],
+                ENVIRONMENT_STATE: clouds[j].reshape(-1),
+                "task": episode.task,
+            }
+            if episode.depth is not None:  # LeRobot writes 1-channel arrays as metric depth maps only
+                frame[DEPTH_IMAGE] = Image.fromarray(episode.depth[j], mode="L")
+            dataset.add_frame(frame)
         dataset.save_episode()
         provenance.append({"episode_index": len(provenance), "task": episode.task, **episode.provenance})
     if dataset is None:
         raise ValueError("no episodes to export")
     dataset.finalize()
+    if DEPTH_IMAGE in dataset.features:
+        _one_channel_stats(staging, DEPTH_IMAGE)
     pd.DataFrame(provenance).to_parquet(staging / PROVENANCE_FILE, index=False)
     if attempts is not None:
         attempts.to_parquet(staging / ATTEMPTS_FILE, index=False)
     text = description() if callable(description) else description
     save_card(dataset, repo_id, " ".join(filter(None, [text, observation_note(provenance)])), license)
+
+
+def _one_channel_stats(root: Path, key: str) -> None:
+    """LeRobot computes image stats on frames opened as RGB, so a grey image gets (3, 1, 1) stats,
+    which would broadcast its (1, H, W) frames to 3 channels when normalised: keep one channel."""
+    from lerobot.datasets.io_utils import load_stats, write_stats
+
+    stats = load_stats(root)
+    stats[key] = {name: value if name == "count" else value[:1] for name, value in stats[key].items()}
+    write_stats(stats, root)
 
 
 def observation_note(provenance: list[dict]) -> str:

@@ -130,7 +130,7 @@ class HopTaskEnv(gym.Env, abc.ABC):
             spec.worldbody.add_camera(
                 name=RENDER_CAMERA,
                 pos=RENDER_CAMERA_POS,
-                xyaxes=_look_at(RENDER_CAMERA_POS, RENDER_CAMERA_TARGET),
+                xyaxes=look_at(RENDER_CAMERA_POS, RENDER_CAMERA_TARGET),
             )
             self._compiled[variant] = spec.compile()
         model = self._compiled[variant]
@@ -242,10 +242,7 @@ class HopTaskEnv(gym.Env, abc.ABC):
         size = self.config.depth_size
         renderer = self._renderer("depth", size, size)
         renderer.update_scene(self.data, camera=RENDER_CAMERA)
-        depth = renderer.render()
-        near, far = DEPTH_RANGE
-        scaled = np.clip((depth - near) / (far - near), 0.0, 1.0)
-        return (scaled * 255).astype(np.uint8)[..., None]
+        return encode_depth(renderer.render())[..., None]
 
     def _renderer(self, kind: str, height: int, width: int) -> mujoco.Renderer:
         key = (self.variant, kind)
@@ -282,7 +279,15 @@ class HopTaskEnv(gym.Env, abc.ABC):
         return float(np.sum(qvel**2))
 
 
-def _look_at(position: np.ndarray, target: np.ndarray) -> list[float]:
+def encode_depth(depth: np.ndarray) -> np.ndarray:
+    """Metric depth (m) -> the uint8 levels of the `pixels` observation: DEPTH_RANGE mapped linearly
+    onto 0..255, truncated (8.6 mm per level); shared with the retargeting export's depth images."""
+    near, far = DEPTH_RANGE
+    scaled = np.clip((depth - near) / (far - near), 0.0, 1.0)
+    return (scaled * 255).astype(np.uint8)
+
+
+def look_at(position: np.ndarray, target: np.ndarray) -> list[float]:
     """MJCF `xyaxes` of a camera at `position` looking at `target`, with z up in the image."""
     forward = (target - position) / np.linalg.norm(target - position)
     right = np.cross(forward, [0.0, 0.0, 1.0])

@@ -16,6 +16,7 @@ from lerobot.envs.configs import EnvConfig
 
 from lerobot_hop.features import (
     ACTION,
+    DEPTH_IMAGE,
     ENV_AGENT_POS,
     ENV_ENVIRONMENT_STATE,
     ENV_POINTCLOUD,
@@ -29,7 +30,6 @@ from lerobot_hop.robot.model import NUM_JOINTS
 
 EPISODE_LENGTH = 600  # 30 s at 20 Hz, as HOP's tasks
 PIXELS = "pixels"
-OBS_IMAGE = "observation.image"
 
 GYM_TASKS = {  # env type -> (gym task name, entry point)
     "hop_grasp_lift": ("GraspLift-v0", "lerobot_hop.envs.grasp_lift:GraspLiftEnv"),
@@ -78,7 +78,7 @@ class HopEnvConfig(EnvConfig):
             self.features[PIXELS] = PolicyFeature(
                 type=FeatureType.VISUAL, shape=(self.depth_size, self.depth_size, 1)
             )
-            self.features_map[PIXELS] = OBS_IMAGE
+            self.features_map[PIXELS] = DEPTH_IMAGE
 
     def _task_kwargs(self) -> dict:
         return {}

@@ -29,6 +29,7 @@ from lerobot_hop.retarget.contact import (
     contact_metrics,
     contact_targets,
 )
+from lerobot_hop.retarget.depth import DepthCameraConfig, sample_camera
 from lerobot_hop.retarget.mapping import HandMapping, MappingConfig
 from lerobot_hop.retarget.optimizer import OptimizerConfig, make_optimizer
 from lerobot_hop.retarget.randomize import AttemptSetup, RandomizationConfig, sample_setup
@@ -69,6 +70,9 @@ class RetargetConfig:
     human made on purpose.
     palm_clearance: in frames where another hand target is below the table top + this, those
     targets are raised together until none is (a rigid lift keeps the hand's shape).
+    depth: also render a depth image of every step of a kept attempt, from the tasks' depth camera
+    carried to the attempt's table and jittered within `camera` (`depth.py`); the camera pose goes
+    into the attempt's metrics. Rendering replays the kept states, so it changes no outcome.
     """
 
     mapping: MappingConfig = field(default_factory=MappingConfig)
@@ -81,6 +85,8 @@ class RetargetConfig:
     time_scale: float = 1.0
     table_clearance: float = 0.02
     palm_clearance: float = 0.04
+    depth: bool = False
+    camera: DepthCameraConfig = field(default_factory=DepthCameraConfig)
 
 
 def prepare_clip(clip: HandObjectClip, config: RetargetConfig) -> HandObjectClip:
@@ -96,7 +102,8 @@ class AttemptResult:
     actions[k] = the servo targets sent at step k (the Eq. 1 solution plus feed-forward),
     errors[k] = fingertip distances (4,) to their targets after step k (thumb, index, middle, ring),
     pointclouds[k] = object points in the base frame at frame k,
-    contacts[k] = the (4, 4) `ContactTrace.arrays()` row of frame k (fingers x measures).
+    contacts[k] = the (4, 4) `ContactTrace.arrays()` row of frame k (fingers x measures),
+    depth[k] = the (S, S) uint8 depth image of the state after step k (with `RetargetConfig.depth`).
     """
 
     metrics: dict
@@ -105,6 +112,7 @@ class AttemptResult:
     errors: np.ndarray | None = None
     pointclouds: np.ndarray | None = None
     contacts: np.ndarray | None = None
+    depth: np.ndarray | None = None
 
 
 def farthest_points(points: np.ndarray, n: int) -> np.ndarray:
@@ -137,7 +145,7 @@ class ClipRetargeter:
         self.error_limits = np.array(limits)
         self.error_limits[self.mapping.tip_columns] = config.prune.max_error
         self.optimizer = make_optimizer(self.mapping.robot_keypoints, self.mapping.weights, config.optimizer)
-        self.table_xy = table.center_xy
+        self.table_xy, self.table_height = table.center_xy, table.height
         hull = clip.object_vertices if clip.object_vertices is not None else clip.object_points
         scene = SceneConfig(
             table_center_xy=table.center_xy,
@@ -234,4 +242,10 @@ class ClipRetargeter:
         if reason:
             return AttemptResult(metrics)
         clouds = np.einsum("tij,pj->tpi", poses[:, :3, :3], self.cloud_points) + poses[:, None, :3, 3]
-        return AttemptResult(metrics, states, actions, tip_errors, clouds.astype(np.float32), trace.arrays())
+        depth = None
+        if cfg.depth:
+            camera = sample_camera(setup.seed, setup.table_xy, setup.table_yaw, self.table_height, cfg.camera)
+            depth = scene.depth_images(states, poses, camera)
+            metrics.update(camera.metrics())
+        clouds = clouds.astype(np.float32)
+        return AttemptResult(metrics, states, actions, tip_errors, clouds, trace.arrays(), depth)

@@ -41,6 +41,8 @@ def clip_retargeter(ref: ClipRef, config: RetargetConfig) -> ClipRetargeter:
     no state between runs, so reuse cannot change a result."""
     key = (ref, pickle.dumps(config))
     if key not in _LAST:
+        for previous in _LAST.values():
+            previous.scene.close()
         _LAST.clear()
         _LAST[key] = ClipRetargeter(prepare_clip(ref.load(), config), config)
     return _LAST[key]

@@ -5,7 +5,8 @@ the recorded object point cloud drawn as dots, as one MP4 per episode and a cont
     python -m lerobot_hop.retarget.render DATASET --episodes 0 7 12 --out outputs/retarget_views
 
 This is what the data engine hands the policy (joint states and object points), so it is the view
-to check a dataset by eye. Needs offscreen OpenGL (`MUJOCO_GL=egl` or `osmesa`).
+to check a dataset by eye; a dataset exported with depth also gets a row of its depth images per
+episode in the contact sheet. Needs offscreen OpenGL (`MUJOCO_GL=egl` or `osmesa`).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from lerobot.utils.io_utils import write_video
 
 from lerobot_hop.contact_sheet import contact_sheet
 from lerobot_hop.datasets.export import load_provenance
-from lerobot_hop.features import FPS, POINTCLOUD, STATE
+from lerobot_hop.features import DEPTH_IMAGE, FPS, POINTCLOUD, STATE
 from lerobot_hop.robot import SceneConfig, joint_qpos_indices, load_scene_model
 
 # an oblique free camera from the robot's front right, framing the robot and the table
@@ -44,6 +45,18 @@ def episode_arrays(dataset, episode: int) -> tuple[np.ndarray, np.ndarray]:
     rows = dataset.hf_dataset.select(range(meta["dataset_from_index"], meta["dataset_to_index"]))
     rows = rows.with_format("numpy")
     return np.asarray(rows[STATE]), np.asarray(rows[POINTCLOUD])
+
+
+def episode_depth(dataset, episode: int) -> list[np.ndarray] | None:
+    """The episode's depth images as grey RGB frames, or None when the dataset has none."""
+    if DEPTH_IMAGE not in dataset.features:
+        return None
+    meta = dataset.meta.episodes[episode]
+    rows = dataset.hf_dataset.select(range(meta["dataset_from_index"], meta["dataset_to_index"]))
+    images = np.asarray(rows.with_format("numpy")[DEPTH_IMAGE]).reshape(
+        len(rows), *dataset.features[DEPTH_IMAGE]["shape"][:2]
+    )
+    return list(np.repeat(images[..., None], 3, axis=-1))
 
 
 def render_episode(
@@ -106,6 +119,9 @@ def main(argv: list[str] | None = None) -> None:
         write_video(video, frames, FPS)
         print(f"episode {episode}: {info.clip_id} attempt {info.attempt}, {len(frames)} frames -> {video}")
         rows[f"episode {episode}\n{info.clip_id}\n{info.source_object_name}"] = frames
+        depth = episode_depth(dataset, episode)
+        if depth is not None:
+            rows[f"episode {episode}\ndepth ({DEPTH_IMAGE})"] = depth
     sheet = args.out / "episodes.png"
     contact_sheet(rows, sheet, args.frames)
     print(f"contact sheet -> {sheet}")

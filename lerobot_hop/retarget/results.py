@@ -19,7 +19,8 @@ import numpy as np
 
 from lerobot_hop.retarget.attempt import AttemptResult
 
-ARRAYS = ("states", "actions", "errors", "pointclouds", "contacts")
+ARRAYS = ("states", "actions", "errors", "pointclouds", "contacts", "depth")
+OPTIONAL = ("depth",)  # only in the results of jobs that render it
 
 
 @dataclass(frozen=True)
@@ -62,7 +63,8 @@ class ChunkResult:
         }
         for attempt, result in self.kept:
             for name in ARRAYS:
-                arrays[f"{attempt}.{name}"] = getattr(result, name)
+                if name not in OPTIONAL or getattr(result, name) is not None:
+                    arrays[f"{attempt}.{name}"] = getattr(result, name)
         buffer = io.BytesIO()
         np.savez_compressed(buffer, **arrays)
         return buffer.getvalue()
@@ -76,7 +78,9 @@ class ChunkResult:
             attempts = []
             for i, metrics in enumerate(header["metrics"]):
                 wanted = ARRAYS if arrays and metrics["kept"] else ()
-                attempts.append(AttemptResult(metrics, **{n: npz[f"{chunk.start + i}.{n}"] for n in wanted}))
+                keys = {n: f"{chunk.start + i}.{n}" for n in wanted}
+                keys = {n: k for n, k in keys.items() if n not in OPTIONAL or k in npz.files}
+                attempts.append(AttemptResult(metrics, **{n: npz[k] for n, k in keys.items()}))
         return cls(chunk, header["clip_id"], attempts, header["error"], header["source"])
 
 

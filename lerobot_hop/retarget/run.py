@@ -63,12 +63,16 @@ class RetargetJobConfig:
     private: bool = False
 
     def fingerprint(self) -> dict:
-        """What the chunk results depend on; a rerun must match it to reuse them."""
+        """What the chunk results depend on; a rerun must match it to reuse them. The depth camera
+        settings count only when depth is rendered, so jobs from before depth existed resume."""
+        retarget = asdict(self.retarget)
+        if not self.retarget.depth:
+            del retarget["depth"], retarget["camera"]
         return json.loads(
             json.dumps(
                 {
                     "clips": asdict(self.clips),
-                    "retarget": asdict(self.retarget),
+                    "retarget": retarget,
                     "attempts": self.attempts,
                     "chunk_size": self.chunk_size,
                     "seed": self.seed,
@@ -174,7 +178,9 @@ def episodes(
                     "max_tracking_error_m": m["max_error"],
                     "mean_tracking_error_m": m["mean_error"],
                     **{k: m[k] for k in SETUP_FIELDS},
+                    **{k: v for k, v in m.items() if k.startswith("camera_")},  # with depth
                 },
+                depth=a.depth,
             )
 
 

@@ -6,7 +6,8 @@ does not move by physics: a mocap body follows its observed pose (the cheapest w
 pose, and the hand still cannot pass through it). Contacts between the robot and the table, its
 base, the floor or walls are watched at every physics step, since a touch inside one control step
 still disqualifies an attempt. The fingertips' penetration into the object is read per control
-step for the contact measure (`contact.py`).
+step for the contact measure (`contact.py`). With depth on, a kept attempt is replayed state by
+state through a depth camera in the same scene (`depth.py`).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from dataclasses import dataclass, field, replace
 import mujoco
 import numpy as np
 
+from lerobot_hop.retarget.depth import CameraPose, DepthRenderer
 from lerobot_hop.robot import (
     Box,
     SceneConfig,
@@ -30,6 +32,7 @@ from lerobot_hop.robot import (
 )
 
 OBJECT_BODY = "object"
+DEPTH_CAMERA = "depth_camera"  # moved per attempt (DepthRenderer.place)
 TIP_PENETRATION_RANGE = 0.05  # m: mj_geomDistance search radius (only depths matter here)
 
 
@@ -91,9 +94,11 @@ class RetargetScene:
             friction=[config.object_friction, 0.01, 0.001],
             rgba=[0.8, 0.3, 0.2, 1],
         )
+        spec.worldbody.add_camera(name=DEPTH_CAMERA)
         if config.timestep is not None:
             spec.option.timestep = config.timestep
         self.model = spec.compile()
+        self._depth: DepthRenderer | None = None  # created at first use: an OpenGL context
         self.data = mujoco.MjData(self.model)
         self.substeps = control_substeps(self.model)
         self.qpos_idx = joint_qpos_indices(self.model)
@@ -168,6 +173,27 @@ class RetargetScene:
         if not hits.any():
             return set()
         return {self.forbidden[int(g)] for pair in geoms[hits] for g in pair if int(g) in self.forbidden}
+
+    def depth_images(self, states: np.ndarray, poses: np.ndarray, camera: CameraPose) -> np.ndarray:
+        """(T, S, S) uint8 depth from `camera` with the robot at states[k] and the object at
+        poses[k] (geometry only: kinematics, no physics). Leaves the scene at the last state."""
+        if self._depth is None:
+            self._depth = DepthRenderer(self.model, DEPTH_CAMERA)
+        self._depth.place(camera)
+        images = []
+        for state, pose in zip(states, poses, strict=True):
+            self.data.qpos[self.qpos_idx] = state
+            self._place_object(pose)
+            mujoco.mj_kinematics(self.model, self.data)
+            mujoco.mj_camlight(self.model, self.data)
+            images.append(self._depth.render(self.data))
+        return np.stack(images)
+
+    def close(self) -> None:
+        """Free the depth renderer's OpenGL context, if one was made."""
+        if self._depth is not None:
+            self._depth.close()
+            self._depth = None
 
     @property
     def joint_state(self) -> np.ndarray:

@@ -19,7 +19,9 @@ class HOPConfig(PreTrainedConfig):
     """HOP policy configuration.
 
     The object observation is `observation.pointcloud` (N, 3) when the dataset has it, otherwise a
-    single depth image `observation.images.<cam>` (1, H, W) encoded by a small CNN.
+    single depth image (e.g. `observation.image`, (1, H, W)) encoded by a small CNN;
+    `object_observation="depth"` picks the image even beside a point cloud, so one retargeted
+    corpus exported with depth pretrains both priors.
     """
 
     # Context length in control steps; the transformer sees 2 tokens per step.
@@ -43,6 +45,9 @@ class HOPConfig(PreTrainedConfig):
     n_heads: int = 4
     mlp_ratio: int = 4
     dropout: float = 0.0
+
+    # Which object observation: "auto" (the point cloud where there is one), "pointcloud", "depth".
+    object_observation: str = "auto"
 
     # Object encoders.
     pointnet_hidden_dims: list[int] = field(default_factory=lambda: [64, 64])
@@ -79,6 +84,10 @@ class HOPConfig(PreTrainedConfig):
             raise ValueError(f"train_precision must be auto, bf16 or fp32, got {self.train_precision!r}.")
         if self.scheduler not in ("constant", "cosine"):
             raise ValueError(f"scheduler must be 'constant' or 'cosine', got {self.scheduler!r}.")
+        if self.object_observation not in ("auto", "pointcloud", "depth"):
+            raise ValueError(
+                f"object_observation must be auto, pointcloud or depth, got {self.object_observation!r}."
+            )
         if self.normalize_by not in ("dataset", "joint_limits"):
             raise ValueError(f"normalize_by must be 'dataset' or 'joint_limits', got {self.normalize_by!r}.")
         if self.normalize_by == "joint_limits":
@@ -92,7 +101,8 @@ class HOPConfig(PreTrainedConfig):
     @property
     def object_feature_key(self) -> str:
         """The input key the object token is computed from."""
-        if self.input_features and OBS_POINTCLOUD in self.input_features:
+        has_cloud = bool(self.input_features) and OBS_POINTCLOUD in self.input_features
+        if self.object_observation == "pointcloud" or (self.object_observation == "auto" and has_cloud):
             return OBS_POINTCLOUD
         images = sorted(self.image_features)
         if len(images) != 1:
@@ -111,6 +121,8 @@ class HOPConfig(PreTrainedConfig):
         if self.action_feature is None:
             raise ValueError(f"HOP needs '{ACTION}' among the output features.")
         key = self.object_feature_key
+        if key not in self.input_features:
+            raise ValueError(f"object_observation={self.object_observation!r} needs '{key}' in the dataset.")
         shape = tuple(self.input_features[key].shape)
         if key == OBS_POINTCLOUD:
             if len(shape) != 2 or shape[1] != 3:

@@ -71,15 +71,15 @@ def make_hop_pre_post_processors(
 ]:
     """Rename -> batch -> device [-> joint limits] -> normalise; unnormalise [-> joint limits] -> cpu.
 
-    Only the proprio state (and a depth image) go through LeRobot's normaliser: the point cloud is
-    typed STATE by LeRobot but HOP feeds raw xyz. The key set is saved with the pipeline, so it
-    survives `lerobot-train --policy.path=...`, which replaces the stats with the new dataset's.
+    Only the proprio state goes through LeRobot's normaliser: the point cloud is typed STATE by
+    LeRobot but HOP feeds raw xyz, and a depth image stays the tasks' encoding in [0, 1] (level/255,
+    as lerobot-eval delivers `pixels`): lerobot-train would give it ImageNet's RGB statistics
+    (`--dataset.use_imagenet_stats`, on by default), which fit neither depth nor one channel. The
+    key set is saved with the pipeline, so it survives `lerobot-train --policy.path=...`, which
+    replaces the stats with the new dataset's.
     """
     steps = make_default_policy_processor_steps(config, dataset_stats)
-    normalized_keys = {OBS_STATE}
-    if not config.uses_pointcloud:
-        normalized_keys.add(config.object_feature_key)
-    steps.normalize.normalize_observation_keys = normalized_keys
+    steps.normalize.normalize_observation_keys = {OBS_STATE}
     input_steps = [steps.rename_observations, steps.add_batch_dim, steps.to_device]
     output_steps: list[ProcessorStep] = [steps.unnormalize]
     if config.normalize_by == "joint_limits":
