@@ -1,7 +1,7 @@
 """Retargeting speed and interaction fidelity: the earlier default beside today's, in one run.
 
     .venv/bin/python benchmarks/retarget.py [--clips 6] [--attempts 8] [--workers 2] \\
-        [--fidelity-clips 16] [--fidelity-attempts 2] [--json out.json]
+        [--fidelity-clips 16] [--fidelity-attempts 2] [--depth-only] [--json out.json]
 
 Configurations: `reference` (the earlier default: robot-proportioned hand anchored at the human
 knuckles, NLopt L-BFGS capped at 40 evaluations, 2.5 ms physics steps, no contact rules),
@@ -16,6 +16,9 @@ fidelity only) and `default` (`RetargetConfig()`).
   attempts run the whole clip, so they cost more than pruned ones);
 - fidelity: synthetic clips generate_clip(0, i), i < --fidelity-clips, one worker: keep rate and
   the summary's contact keys over kept attempts (`lerobot_hop.retarget.contact`);
+- depth overhead: attempts/minute of the default with and without `depth=True` (a depth image
+  of every kept step, `lerobot_hop.retarget.depth`; MUJOCO_GL=egl or osmesa), measured twice
+  alternately; `--depth-only` measures only this;
 - peak resident memory of the driver and of the largest worker.
 """
 
@@ -141,6 +144,19 @@ def bench_attempts(
     }
 
 
+def bench_depth_overhead(
+    num_clips: int, attempts: int, config: RetargetConfig, workers: int, clip_dir
+) -> dict:
+    """Attempts/minute without and with depth images, alternately (the machine's load drifts)."""
+    runs: dict[str, list[float]] = {"off": [], "on": []}
+    for _ in range(2):
+        for name, depth in (("off", False), ("on", True)):
+            result = bench_attempts(num_clips, attempts, replace(config, depth=depth), workers, clip_dir)
+            runs[name].append(result["attempts_per_minute"])
+    off, on = np.mean(runs["off"]), np.mean(runs["on"])
+    return {"attempts_per_minute": runs, "overhead": float(off / on - 1.0)}
+
+
 def bench_fidelity(num_clips: int, attempts: int, config: RetargetConfig) -> dict:
     traces, reasons, clips_kept = [], Counter(), 0
     for index in range(num_clips):
@@ -178,6 +194,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--fidelity-clips", type=int, default=16)
     parser.add_argument("--fidelity-attempts", type=int, default=2)
+    parser.add_argument("--depth-only", action="store_true", help="measure the depth overhead alone")
     parser.add_argument("--json", type=str, default=None)
     args = parser.parse_args()
     default = RetargetConfig()
@@ -190,7 +207,12 @@ def main() -> None:
     clip_dir = Path(tempfile.mkdtemp(prefix="hop_bench_clips_"))
     for i in range(args.clips):
         generate_clip(100, i).save(clip_dir / f"clip{i:03d}.npz")
-    results: dict = {"optimizer": bench_optimizer(clips, default)}
+    depth = bench_depth_overhead(args.clips, args.attempts, default, args.workers, clip_dir)
+    print(f"depth images: attempts/min {depth['attempts_per_minute']}, overhead {depth['overhead']:.0%}")
+    if args.depth_only:
+        print(json.dumps(depth))
+        return
+    results: dict = {"optimizer": bench_optimizer(clips, default), "depth": depth}
     for name, config in configs.items():
         results[name] = {"fidelity": bench_fidelity(args.fidelity_clips, args.fidelity_attempts, config)}
         if name != "fingertips":
