@@ -28,8 +28,8 @@ CAMERA_STREAM = 7919  # second entry of the jitter's seed sequence, apart from t
 @dataclass
 class DepthCameraConfig:
     """Uniform jitter (±) of the depth camera per attempt: its position and the point it looks at
-    move independently per axis (2 cm at ~1.9 m is ~0.6° of view direction), and the vertical field
-    of view changes by up to `fovy` degrees."""
+    move independently per axis (2 cm at the camera's ~1.6 m from its target is ~0.7° of view
+    direction), and the vertical field of view changes by up to `fovy` degrees."""
 
     position: float = 0.02
     target: float = 0.02
