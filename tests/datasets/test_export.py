@@ -7,7 +7,7 @@ from lerobot_hop.datasets import ClipSource, HandObjectClip, Table
 from lerobot_hop.datasets.export import Episode, load_provenance, write_dataset
 
 
-def test_retarget_chunk_results_carry_the_prepared_clips_masks(tmp_path, monkeypatch):
+def test_retarget_chunk_results_carry_the_prepared_clips_masks(tmp_path):
     from lerobot_hop.retarget import backends
     from lerobot_hop.retarget.attempt import RetargetConfig
     from lerobot_hop.retarget.clips import ClipRef
@@ -25,10 +25,9 @@ def test_retarget_chunk_results_carry_the_prepared_clips_masks(tmp_path, monkeyp
         hand_observed=hand_observed,
     )
     path = clip.save(tmp_path / "clip.npz")
-    monkeypatch.setattr(backends, "ClipRetargeter", lambda clip, config: None)  # no attempts run
-    result = ChunkResult.from_bytes(
-        backends.run_chunk(ClipRef("clips", 0, str(path)), Chunk(0, 0, 0), 0, RetargetConfig()), arrays=False
-    )
+    no_attempts = Chunk(0, 0, 0)
+    raw = backends.run_chunk(ClipRef("clips", 0, str(path)), no_attempts, 0, RetargetConfig())
+    result = ChunkResult.from_bytes(raw, arrays=False)
     assert not result.error
     assert np.flatnonzero(~np.array(result.source["hand_observed"])).tolist() == [7]  # 30 -> 20 Hz
     assert len(result.source["object_observed"]) == 30 and all(result.source["object_observed"])
