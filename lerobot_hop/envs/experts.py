@@ -125,7 +125,6 @@ class GraspLiftExpert(ScriptedExpert):
     max_squeeze_half_width = 0.065
     rim_finger_offset = -0.007  # palm origin to fingers' inner face, minus a 1 cm gap to the rim
     rim_palm_height = 0.15  # fingertips ~1.5 cm above the table
-    square_tolerance = 0.1  # footprints this close to square may be squeezed across either side
 
     def grasp_frame(self, env: GraspLiftEnv) -> tuple[np.ndarray, np.ndarray, bool]:
         """Palm rotation and position at the grasp, and whether it is a rim grasp."""
@@ -137,17 +136,13 @@ class GraspLiftExpert(ScriptedExpert):
             # a cylinder's yaw is invisible in its point cloud: grasp it radially, whatever the yaw
             forward = np.array([*radial, 0.0])
         else:
-            # squeeze across the narrowest width (a box's short side, a mug's body beside its handle),
-            # fingers pointing away from the robot; a square footprint may use either pair of faces.
-            # Choosing the long side whenever it faces the robot better would make the grasp jump
-            # by 90 degrees and centimetres between near-identical poses, which few demos cannot teach.
-            model = env.geometry.model
-            axes = [model.minor_axis]
-            if model.major_width < (1 + self.square_tolerance) * model.minor_width:
-                axes.append(model.major_axis)
-            candidates = [sign * rotation[:2, :2] @ a[:2] for a in axes for sign in (1.0, -1.0)]
+            # squeeze across a footprint principal axis (box faces), whichever is closest to radial
+            axes = [
+                rotation[:2, :2] @ a[:2]
+                for a in (env.geometry.model.minor_axis, env.geometry.model.major_axis)
+            ]
+            candidates = [a / np.linalg.norm(a) for a in axes] + [-a / np.linalg.norm(a) for a in axes]
             forward = np.array([*max(candidates, key=lambda a: float(a @ radial)), 0.0])
-            forward /= np.linalg.norm(forward)
         along = (hull - centre) @ forward
         rim = float(np.ptp(along)) / 2 > self.max_squeeze_half_width
         if rim:
