@@ -68,6 +68,20 @@ def staged_directory(root: Path) -> Iterator[Path]:
     os.replace(staging, root)
 
 
+def create_dataset(repo_id: str, root: Path, features: dict | None = None):
+    """An empty LeRobotDataset for this robot's data at `root` (20 fps, frames stored as files, no video)."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    return LeRobotDataset.create(
+        repo_id=repo_id,
+        fps=FPS,
+        features=dataset_features() if features is None else features,
+        root=root,
+        robot_type=ROBOT_TYPE,
+        use_videos=False,
+    )
+
+
 def write_dataset(
     episodes: Iterable[Episode],
     root: str | Path,
@@ -94,7 +108,6 @@ def _write_episodes(
     description: str | Callable[[], str],
     license: str,
 ) -> None:
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
     from PIL import Image
 
     dataset = None
@@ -103,14 +116,7 @@ def _write_episodes(
         if dataset is None:
             num_points = episode.pointclouds.shape[1]
             depth_size = None if episode.depth is None else episode.depth.shape[-1]
-            dataset = LeRobotDataset.create(
-                repo_id,
-                FPS,
-                dataset_features(num_points, depth_size=depth_size),
-                root=staging,
-                robot_type=ROBOT_TYPE,
-                use_videos=False,
-            )
+            dataset = create_dataset(repo_id, staging, dataset_features(num_points, depth_size=depth_size))
         states = episode.states.astype(np.float32)
         actions = episode.actions.astype(np.float32)
         clouds = episode.pointclouds.astype(np.float32)

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from lerobot_hop.datasets.export import PROVENANCE_FILE, save_card, staged_directory
+from lerobot_hop.datasets.export import PROVENANCE_FILE, create_dataset, save_card, staged_directory
 from lerobot_hop.envs.configs import EPISODE_LENGTH, GYM_TASKS, gym_id
 from lerobot_hop.envs.experts import GraspLiftExpert, LiftThrowExpert, OpenCabinetExpert, ScriptedExpert
 from lerobot_hop.features import (
@@ -28,11 +28,8 @@ from lerobot_hop.features import (
     ENV_ENVIRONMENT_STATE,
     ENV_POINTCLOUD,
     ENVIRONMENT_STATE,
-    FPS,
     POINTCLOUD,
-    ROBOT_TYPE,
     STATE,
-    dataset_features,
 )
 
 EXPERTS: dict[str, type[ScriptedExpert]] = {
@@ -110,14 +107,7 @@ def record_demos(
     expert = EXPERTS[env_type]()
     provenance = []
     with staged_directory(root) as staging, contextlib.closing(env):
-        dataset = LeRobotDataset.create(
-            repo_id=repo_id,
-            fps=FPS,
-            features=dataset_features(),
-            root=staging,
-            robot_type=ROBOT_TYPE,
-            use_videos=False,
-        )
+        dataset = create_dataset(repo_id, staging)
         attempts = 0
         with tqdm(total=num_demos, desc=f"{env_type} demos", disable=not progress) as bar:
             while dataset.num_episodes < num_demos and attempts < max_attempts:

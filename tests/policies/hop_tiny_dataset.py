@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 from lerobot.datasets import LeRobotDataset
 
-from lerobot_hop.features import ENVIRONMENT_STATE, FPS, NUM_POINTS, dataset_features
+from lerobot_hop.datasets.export import create_dataset
+from lerobot_hop.features import ENVIRONMENT_STATE, NUM_POINTS
 
 STATE_DIM = 23
 
@@ -49,14 +50,7 @@ def write_tiny_dataset(
 ) -> LeRobotDataset:
     """Write and finalize the dataset under `root`; returns the (write-mode) dataset object."""
     rng = np.random.default_rng(seed)
-    dataset = LeRobotDataset.create(
-        repo_id=repo_id,
-        fps=FPS,
-        features=dataset_features(),
-        root=root,
-        robot_type="xarm7_allegro",
-        use_videos=False,
-    )
+    dataset = create_dataset(repo_id, root)
     for _ in range(n_episodes):
         episode = make_episode(rng, episode_length, scale, offset)
         for t in range(episode_length):

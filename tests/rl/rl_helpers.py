@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
-from lerobot.datasets import LeRobotDataset
 
+from lerobot_hop.datasets.export import create_dataset
 from lerobot_hop.envs.configs import HopGraspLiftEnv
 from lerobot_hop.features import (
     ACTION,
@@ -13,12 +13,9 @@ from lerobot_hop.features import (
     ENV_ENVIRONMENT_STATE,
     ENV_POINTCLOUD,
     ENVIRONMENT_STATE,
-    FPS,
     NUM_POINTS,
     POINTCLOUD,
-    ROBOT_TYPE,
     STATE,
-    dataset_features,
 )
 from lerobot_hop.policies.hop.modeling_hop import HOPPolicy
 from lerobot_hop.policies.hop.processor_hop import make_hop_pre_post_processors
@@ -118,14 +115,7 @@ def reach_trainer(cfg: RLConfig) -> PPOTrainer:
 
 def write_reach_demos(root, episodes: int = 2) -> None:
     """Expert demos of the reach env (the action is the goal posture) as a hop-feature LeRobotDataset."""
-    dataset = LeRobotDataset.create(
-        repo_id=DEMOS_ID,
-        fps=FPS,
-        features=dataset_features(),
-        root=root,
-        robot_type=ROBOT_TYPE,
-        use_videos=False,
-    )
+    dataset = create_dataset(DEMOS_ID, root)
     env = ReachEnv()
     for seed in range(episodes):
         obs, _ = env.reset(seed=seed)
