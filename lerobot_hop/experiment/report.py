@@ -111,15 +111,14 @@ def _plot_success_vs_demos(ax, summary: dict[tuple, dict], task: str) -> None:
 def _plot_conditions(ax, summary: dict[tuple, dict], task: str) -> None:
     demos = max(k[2] for k in summary if k[0] == task)
     arms = [a for a in ARMS if any(k[:3] == (task, a, demos) for k in summary)]
-    width = 0.8 / len(CONDITIONS)
-    for i, condition in enumerate(CONDITIONS):
+    conditions = [c for c in CONDITIONS if any(k == (task, a, demos, c) for a in arms for k in summary)]
+    width = 0.8 / len(conditions)
+    for i, condition in enumerate(conditions):
         stats = [summary.get((task, a, demos, condition)) for a in arms]
-        if any(stats):
-            means = [s["mean"] if s else 0.0 for s in stats]
-            stds = [s["std"] if s else 0.0 for s in stats]
-            x = np.arange(len(arms)) + i * width
-            ax.bar(x, means, width, yerr=stds, capsize=3, label=condition)
-    ax.set_xticks(np.arange(len(arms)) + width, arms, rotation=20, fontsize=8)
+        means = [s["mean"] if s else 0.0 for s in stats]
+        stds = [s["std"] if s else 0.0 for s in stats]
+        ax.bar(np.arange(len(arms)) + i * width, means, width, yerr=stds, capsize=3, label=condition)
+    ax.set_xticks(np.arange(len(arms)) + width * (len(conditions) - 1) / 2, arms, rotation=20, fontsize=8)
     ax.set(title=f"{task}, {demos} demos", ylabel="success rate", ylim=(0, 1.05))
     ax.legend(fontsize=8)
 
@@ -149,12 +148,16 @@ def plot(cfg: ExperimentConfig, entries: list[dict], runs: list[Run], out: Path)
     curves = [(run, curve) for run, curve in curves if curve]
     if curves:
         fig, ax = plt.subplots(figsize=(6, 4))
+        tasks = sorted({run.task for run, _ in curves})
+        styles = dict(zip(tasks, ("-", "--", ":", "-."), strict=False))
         labelled = set()
         for run, curve in curves:
             steps, losses = zip(*curve, strict=True)
-            label = None if run.arm in labelled else run.arm
-            labelled.add(run.arm)
-            ax.plot(steps, losses, color=f"C{_arm_order(run.arm)}", alpha=0.6, label=label)
+            key = (run.arm, run.task)
+            label = None if key in labelled else f"{run.arm}, {run.task}"
+            labelled.add(key)
+            ax.plot(steps, losses, styles.get(run.task, "-"), color=f"C{_arm_order(run.arm)}", alpha=0.7,
+                    label=label)  # fmt: skip
         ax.set(xlabel="BC training step", ylabel="training loss (each policy's own)", yscale="log")
         ax.legend(fontsize=8)
         fig.tight_layout()
