@@ -80,8 +80,13 @@ def markdown(cfg: ExperimentConfig, entries: list[dict]) -> str:
         "",
         f"Success rate over {cfg.eval.n_episodes} evaluation episodes per run (seeds from {cfg.eval.seed}), "
         f"mean ± std over training seeds; every arm trains {cfg.bc.steps} steps at batch {cfg.bc.batch_size} "
-        f"on the same demos. Diffusion: LeRobot's, down_dims {cfg.diffusion.down_dims}, "
-        f"{cfg.diffusion.noise_scheduler_type} {cfg.diffusion.num_inference_steps} steps.",
+        f"on the same demos."
+        + (
+            f" Diffusion: LeRobot's, down_dims {cfg.diffusion.down_dims}, "
+            f"{cfg.diffusion.noise_scheduler_type} {cfg.diffusion.num_inference_steps} steps."
+            if any("diffusion" in runs.arms for runs in cfg.tasks)
+            else ""
+        ),
         "",
         "| task | arm | demos | condition | success | seeds |",
         "|---|---|---|---|---|---|",
