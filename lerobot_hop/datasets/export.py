@@ -108,8 +108,6 @@ def _write_episodes(
     description: str | Callable[[], str],
     license: str,
 ) -> None:
-    from PIL import Image
-
     dataset = None
     provenance = []
     for episode in episodes:
@@ -128,21 +126,35 @@ def _write_episodes(
                 ENVIRONMENT_STATE: clouds[j].reshape(-1),
                 "task": episode.task,
             }
-            if episode.depth is not None:  # LeRobot writes 1-channel arrays as metric depth maps only
-                frame[DEPTH_IMAGE] = Image.fromarray(episode.depth[j], mode="L")
+            if episode.depth is not None:
+                frame[DEPTH_IMAGE] = depth_frame(episode.depth[j])
             dataset.add_frame(frame)
         dataset.save_episode()
         provenance.append({"episode_index": len(provenance), "task": episode.task, **episode.provenance})
     if dataset is None:
         raise ValueError("no episodes to export")
-    dataset.finalize()
-    if DEPTH_IMAGE in dataset.features:
-        _one_channel_stats(staging, DEPTH_IMAGE)
+    finalize_dataset(dataset, staging)
     pd.DataFrame(provenance).to_parquet(staging / PROVENANCE_FILE, index=False)
     if attempts is not None:
         attempts.to_parquet(staging / ATTEMPTS_FILE, index=False)
     text = description() if callable(description) else description
     save_card(dataset, repo_id, " ".join(filter(None, [text, observation_note(provenance)])), license)
+
+
+def depth_frame(depth: np.ndarray):
+    """A (S, S) or (S, S, 1) uint8 depth image (envs.base.encode_depth) as the frame value of
+    `DEPTH_IMAGE`: a grey PIL image, stored as an 8-bit PNG (LeRobot writes 1-channel arrays as
+    metric depth maps only)."""
+    from PIL import Image
+
+    return Image.fromarray(np.asarray(depth, dtype=np.uint8).reshape(depth.shape[:2]), mode="L")
+
+
+def finalize_dataset(dataset, root: Path) -> None:
+    """`dataset.finalize()`, then one-channel stats for a depth image (see `_one_channel_stats`)."""
+    dataset.finalize()
+    if DEPTH_IMAGE in dataset.features:
+        _one_channel_stats(Path(root), DEPTH_IMAGE)
 
 
 def _one_channel_stats(root: Path, key: str) -> None:

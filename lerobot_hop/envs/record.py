@@ -3,8 +3,11 @@
     python -m lerobot_hop.envs.record --env-type hop_grasp_lift --num-demos 15 --root data/gl_demos
 
 Episodes are written only if the expert succeeded, so the dataset holds exactly N successful demos
-with the pretraining dataset's features (`lerobot_hop.features.dataset_features`). It appears at
-`--root` only when complete; an interrupted run leaves nothing there and can simply be rerun.
+with the pretraining dataset's features (`lerobot_hop.features.dataset_features`). With
+`--obs-type pointcloud_pixels` each frame also holds the env's depth image (`pixels`) under
+`observation.image`, stored as the depth corpus of `hop-retarget --retarget.depth=true` stores it
+(1-channel 8-bit PNG, one-channel stats). It appears at `--root` only when complete; an
+interrupted run leaves nothing there and can simply be rerun.
 """
 
 from __future__ import annotations
@@ -19,17 +22,27 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from lerobot_hop.datasets.export import PROVENANCE_FILE, create_dataset, save_card, staged_directory
-from lerobot_hop.envs.configs import EPISODE_LENGTH, GYM_TASKS, gym_id
+from lerobot_hop.datasets.export import (
+    PROVENANCE_FILE,
+    create_dataset,
+    depth_frame,
+    finalize_dataset,
+    save_card,
+    staged_directory,
+)
+from lerobot_hop.envs.base import OBS_TYPES
+from lerobot_hop.envs.configs import EPISODE_LENGTH, GYM_TASKS, PIXELS, gym_id
 from lerobot_hop.envs.experts import GraspLiftExpert, LiftThrowExpert, OpenCabinetExpert, ScriptedExpert
 from lerobot_hop.features import (
     ACTION,
+    DEPTH_IMAGE,
     ENV_AGENT_POS,
     ENV_ENVIRONMENT_STATE,
     ENV_POINTCLOUD,
     ENVIRONMENT_STATE,
     POINTCLOUD,
     STATE,
+    dataset_features,
 )
 
 EXPERTS: dict[str, type[ScriptedExpert]] = {
@@ -52,7 +65,8 @@ def make_task_env(env_type: str, episode_length: int = EPISODE_LENGTH, **kwargs)
 
 
 def run_expert_episode(env: gym.Env, expert: ScriptedExpert, seed: int, render: bool = False) -> Episode:
-    """One episode of the expert; frames pair each observation with the action taken from it.
+    """One episode of the expert; frames pair each observation with the action taken from it
+    (and its depth image, with obs_type=pointcloud_pixels).
 
     With `render`, `images` holds the RGB view before every step and after the last one."""
     obs, info = env.reset(seed=seed)
@@ -64,15 +78,16 @@ def run_expert_episode(env: gym.Env, expert: ScriptedExpert, seed: int, render: 
         if render:
             images.append(env.render())
         action = expert.act(task)
-        frames.append(
-            {
-                STATE: obs[ENV_AGENT_POS],
-                ACTION: action,
-                POINTCLOUD: obs[ENV_POINTCLOUD],
-                ENVIRONMENT_STATE: obs[ENV_ENVIRONMENT_STATE],
-                "task": task.task_description,
-            }
-        )
+        frame = {
+            STATE: obs[ENV_AGENT_POS],
+            ACTION: action,
+            POINTCLOUD: obs[ENV_POINTCLOUD],
+            ENVIRONMENT_STATE: obs[ENV_ENVIRONMENT_STATE],
+            "task": task.task_description,
+        }
+        if PIXELS in obs:
+            frame[DEPTH_IMAGE] = depth_frame(obs[PIXELS])
+        frames.append(frame)
         obs, _, terminated, truncated, info = env.step(action)
     if render:
         images.append(env.render())
@@ -88,13 +103,15 @@ def record_demos(
     max_attempts: int | None = None,
     episode_length: int = EPISODE_LENGTH,
     progress: bool = True,
+    obs_type: str = "pointcloud",
     **env_kwargs,
 ):
     """Write `num_demos` successful expert episodes; returns the finalized LeRobotDataset.
 
     Attempt k runs from seed `seed + k`, so the same arguments give the same dataset. The dataset
     is built beside `root` and renamed into place when complete (`staged_directory`), and
-    `meta/hop_provenance.parquet` records each episode's seed and object.
+    `meta/hop_provenance.parquet` records each episode's seed and object. `obs_type` is the env's
+    (pointcloud_pixels: the depth image too, at the env's `depth_size`).
     """
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
@@ -103,11 +120,12 @@ def record_demos(
         raise FileExistsError(f"{root} exists: remove it or choose another --root")
     repo_id = repo_id or f"local/{env_type}_demos"
     max_attempts = max_attempts or 3 * num_demos
-    env = make_task_env(env_type, episode_length, **env_kwargs)
+    env = make_task_env(env_type, episode_length, obs_type=obs_type, **env_kwargs)
+    depth_size = env.unwrapped.config.depth_size if obs_type == "pointcloud_pixels" else None
     expert = EXPERTS[env_type]()
     provenance = []
     with staged_directory(root) as staging, contextlib.closing(env):
-        dataset = create_dataset(repo_id, staging)
+        dataset = create_dataset(repo_id, staging, dataset_features(depth_size=depth_size))
         attempts = 0
         with tqdm(total=num_demos, desc=f"{env_type} demos", disable=not progress) as bar:
             while dataset.num_episodes < num_demos and attempts < max_attempts:
@@ -127,7 +145,7 @@ def record_demos(
                     bar.update(1)
                 attempts += 1
                 bar.set_postfix(attempts=attempts, success_rate=f"{dataset.num_episodes / attempts:.0%}")
-        dataset.finalize()
+        finalize_dataset(dataset, staging)
         if dataset.num_episodes < num_demos:
             raise RuntimeError(
                 f"only {dataset.num_episodes}/{num_demos} successful demos in {attempts} attempts"
@@ -136,7 +154,8 @@ def record_demos(
         save_card(
             dataset,
             repo_id,
-            f"{num_demos} successful scripted-expert demos of {env_type} (seeds from {seed}).",
+            f"{num_demos} successful scripted-expert demos of {env_type} (seeds from {seed})"
+            + (", with the env's depth image." if depth_size else "."),
             tags=("hop", "scripted-demos", env_type, "xarm7", "allegro"),
         )
     return LeRobotDataset(repo_id, root=root)
@@ -156,10 +175,23 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--max-attempts", type=int, default=None)
     parser.add_argument("--object-set", default=None, help="grasp/throw tasks: train or heldout")
+    parser.add_argument(
+        "--obs-type",
+        choices=OBS_TYPES,
+        default="pointcloud",
+        help="pointcloud_pixels also records the env's depth image as observation.image",
+    )
     args = parser.parse_args(argv)
     kwargs = {} if args.object_set is None else {"object_set": args.object_set}
     dataset = record_demos(
-        args.env_type, args.num_demos, args.root, args.repo_id, args.seed, args.max_attempts, **kwargs
+        args.env_type,
+        args.num_demos,
+        args.root,
+        args.repo_id,
+        args.seed,
+        args.max_attempts,
+        obs_type=args.obs_type,
+        **kwargs,
     )
     print(f"wrote {dataset.num_episodes} episodes, {dataset.num_frames} frames to {args.root}")
 

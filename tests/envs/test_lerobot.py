@@ -175,3 +175,34 @@ def test_record_demos_leaves_nothing_at_root_when_it_fails(tmp_path):
     root.mkdir()
     with pytest.raises(FileExistsError, match="exists"):
         record_demos("hop_open_cabinet", 1, root, progress=False)
+
+
+@requires_gl
+def test_record_demos_with_depth_stores_the_envs_depth_image_as_the_corpus_does(tmp_path):
+    """--obs-type pointcloud_pixels: the env's `pixels` under observation.image, with the depth
+    corpus's feature spec and one-channel stats, frame for frame the depth the env rendered."""
+    from lerobot.datasets.io_utils import load_stats
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from lerobot_hop.envs.record import main
+    from lerobot_hop.features import DEPTH_IMAGE
+
+    root = tmp_path / "demos"
+    main(["--env-type", "hop_open_cabinet", "--num-demos", "1", "--root", str(root), "--max-attempts", "2",
+          "--obs-type", "pointcloud_pixels", "--repo-id", "local/depth_demos"])  # fmt: skip
+    dataset = LeRobotDataset("local/depth_demos", root=root)
+    expected = dataset_features(depth_size=128)
+    assert set(dataset.features) >= set(expected)
+    for key, spec in expected.items():
+        assert dataset.features[key]["dtype"] == spec["dtype"]
+        assert tuple(dataset.features[key]["shape"]) == tuple(spec["shape"]), key
+    assert load_stats(root)[DEPTH_IMAGE]["mean"].shape == (1, 1, 1)
+    seed = int(pd.read_parquet(root / "meta" / "hop_provenance.parquet").seed[0])
+    replay = run_expert_episode(
+        make_task_env("hop_open_cabinet", obs_type="pointcloud_pixels"), OpenCabinetExpert(), seed
+    )
+    assert dataset.num_frames == len(replay.frames)
+    for index in (0, dataset.num_frames // 2, dataset.num_frames - 1):
+        stored = np.rint(dataset[index][DEPTH_IMAGE].numpy() * 255).astype(np.uint8)
+        assert stored.shape == (1, 128, 128)
+        np.testing.assert_array_equal(stored[0], np.asarray(replay.frames[index][DEPTH_IMAGE]))
