@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from lerobot_hop.experiment.__main__ import parse
-from lerobot_hop.experiment.config import ExperimentConfig, TaskRuns
+from lerobot_hop.experiment.config import DEPTH_ARMS, ExperimentConfig, TaskRuns
 from lerobot_hop.experiment.plan import build_plan
 from lerobot_hop.experiment.report import loss_curve
 from lerobot_hop.experiment.units import Unit, run_unit
@@ -110,6 +110,67 @@ def test_loss_curve_reads_lerobot_train_logs(tmp_path):
         "Training: 50%|#####| 999/2000\rINFO ot_train.py:641 step:1K smpl:64K loss:0.021 grdn:0.9\n"
     )
     assert loss_curve(log, log_freq=500) == [(500, 0.035), (1000, 0.021)]
+
+
+def test_depth_arms_train_and_evaluate_on_depth_units_of_their_own(tmp_path):
+    cfg = parse(["--scale=cpu", f"--output_dir={tmp_path}"])
+    units, runs = build_plan(cfg)
+    by_name = {u.name: u for u in units}
+    corpus, prior = by_name["corpus depth"], by_name["pretrain hop_depth"]
+    assert (
+        "--retarget.depth=true" in corpus.command and "--retarget.depth=true" not in by_name["corpus"].command
+    )
+    assert prior.needs == (corpus,) and "--policy.object_observation=depth" in prior.command
+    assert flag(prior.command, "dataset.root") == str(corpus.workdir / "dataset")
+    depth_runs = [r for r in runs if r.arm in DEPTH_ARMS]
+    assert {r.arm for r in depth_runs} == set(DEPTH_ARMS)
+    for run in runs:
+        depth = run.arm in DEPTH_ARMS
+        assert run.observation == ("depth" if depth else "pointcloud")
+        demos = next(u for u in run.train.needs if u.name.startswith("demos"))
+        assert demos.workdir.name.startswith("depth_") == depth
+        assert ("--obs-type=pointcloud_pixels" in demos.command) == depth
+        for unit in run.evals.values():
+            assert ("--env.obs_type=pointcloud_pixels" in unit.command) == depth
+    # depth and point-cloud demos of a cell record the same episodes
+    cells = {(r.task, r.num_demos, r.seed) for r in depth_runs}
+    for task, n, seed in cells:
+        pair = [by_name[f"demos {task}{kind} n{n} s{seed}"] for kind in ("", " depth")]
+        assert flag(pair[0].command, "seed") == flag(pair[1].command, "seed")
+    hop_depth = {r.arm: r.train.command for r in depth_runs}
+    assert "--policy.object_observation=depth" in hop_depth["hop_depth_scratch"]
+    assert flag(hop_depth["hop_depth_pretrained"], "policy.path").startswith(str(prior.workdir))
+    features = json.loads(flag(hop_depth["diffusion_depth"], "policy.input_features"))
+    assert set(features) == {"observation.state", "observation.image"}  # not the point cloud
+
+
+def test_adding_the_depth_setting_only_adds_units(tmp_path):
+    full = parse(["--scale=cpu", f"--output_dir={tmp_path}"])
+    without = parse(["--scale=cpu", f"--output_dir={tmp_path}"])
+    without.tasks = [t for t in without.tasks if not set(t.arms) & set(DEPTH_ARMS)]
+    assert len(without.tasks) < len(full.tasks)
+    before = {u.workdir: (u.name, u.command) for u in build_plan(without)[0]}
+    after = {u.workdir: (u.name, u.command) for u in build_plan(full)[0]}
+    assert all(after[w] == c for w, c in before.items())
+
+
+@pytest.mark.slow
+def test_ci_depth_scale_end_to_end(tmp_path):
+    """The depth setting through the real commands at toy size: depth corpus, depth prior, depth
+    demos, the three depth arms and lerobot-eval on the env's depth image."""
+    command = [sys.executable, "-m", "lerobot_hop.experiment", "--scale=ci_depth", f"--output_dir={tmp_path}"]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=1200)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert {(r["arm"], r["observation"]) for r in results["runs"]} == {(a, "depth") for a in DEPTH_ARMS}
+    for entry in results["runs"]:
+        assert 0.0 <= entry["success_rate"] <= 1.0 and entry["final_train_loss"] is not None
+        config = json.loads((Path(entry["checkpoint"]) / "config.json").read_text())
+        if entry["arm"] == "diffusion_depth":
+            assert set(config["input_features"]) == {"observation.state", "observation.image"}
+        else:  # HOP's depth CNN, though the demos also hold the point cloud
+            assert config["object_observation"] == "depth"
+    assert "| hop_grasp_lift | diffusion_depth | depth |" in (tmp_path / "results.md").read_text()
 
 
 @pytest.mark.slow

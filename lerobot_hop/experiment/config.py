@@ -10,14 +10,29 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 # BC arms (paper §5, real-robot table): the prior finetuned, the same network from scratch, the
-# hand-only prior finetuned (its object encoder starts untrained), and LeRobot's diffusion policy.
-ARMS = ("hop_pretrained", "hop_scratch", "hand_only_pretrained", "diffusion")
-PRIOR_OF_ARM = {"hop_pretrained": "hop", "hand_only_pretrained": "hand_only"}
+# hand-only prior finetuned (its object encoder starts untrained), and LeRobot's diffusion policy,
+# all observing the object point cloud; then the depth setting (the paper's real-robot table is
+# the depth one): the prior pretrained on the depth corpus finetuned, the same network from
+# scratch, and LeRobot's diffusion on the same depth images. Each arm observes one thing.
+POINTCLOUD_ARMS = ("hop_pretrained", "hop_scratch", "hand_only_pretrained", "diffusion")
+DEPTH_ARMS = ("hop_depth_pretrained", "hop_depth_scratch", "diffusion_depth")
+ARMS = POINTCLOUD_ARMS + DEPTH_ARMS
+PRIOR_OF_ARM = {
+    "hop_pretrained": "hop",
+    "hand_only_pretrained": "hand_only",
+    "hop_depth_pretrained": "hop_depth",
+}
+PRIORS = ("hop", "hand_only", "hop_depth")
 # Evaluation conditions: the training distribution, a weight-equal force on the held object, and
 # eight unseen YCB objects (the last two only exist for the object tasks).
 CONDITIONS = ("nominal", "disturbance", "held_out")
 OBJECT_TASKS = ("hop_grasp_lift", "hop_lift_throw")
 CONFIGS_DIR = Path(__file__).parent / "configs"
+
+
+def observation_of(arm: str) -> str:
+    """What an arm's policy observes of the object: "pointcloud" or "depth" (image)."""
+    return "depth" if arm in DEPTH_ARMS else "pointcloud"
 
 
 @dataclass
@@ -53,11 +68,20 @@ class DiffusionArmConfig:
     n_action_steps: int = 8
     noise_scheduler_type: str = "DDIM"
     num_inference_steps: int = 10
+    # diffusion_depth only: its ResNet-18 sees the depth image resized to `resize_shape`, randomly
+    # cropped to crop_ratio of it in training (centre crop at eval), as Diffusion Policy does
+    resize_shape: list[int] = field(default_factory=lambda: [96, 96])
+    crop_ratio: float = 0.875
+    spatial_softmax_num_keypoints: int = 32
 
 
 @dataclass
 class TaskRuns:
-    """The grid of BC runs on one task: arm x number of demos x seed, each evaluated per condition."""
+    """The grid of BC runs on one task: arm x number of demos x seed, each evaluated per condition.
+
+    Depth arms train on demos recorded with the env's depth image and are evaluated with it
+    (obs_type=pointcloud_pixels); the others on point-cloud demos. The two demo sets of a seed hold
+    the same episodes (same expert, same seeds)."""
 
     task: str = "hop_grasp_lift"
     num_demos: list[int] = field(default_factory=lambda: [50])
@@ -108,4 +132,4 @@ class ExperimentConfig:
     def priors(self) -> list[str]:
         """The priors some arm finetunes, in a fixed order."""
         wanted = {PRIOR_OF_ARM[arm] for runs in self.tasks for arm in runs.arms if arm in PRIOR_OF_ARM}
-        return [prior for prior in ("hop", "hand_only") if prior in wanted]
+        return [prior for prior in PRIORS if prior in wanted]

@@ -6,10 +6,18 @@
     demos/<task>/n<N>_s<seed>/                scripted-expert demos (seed-dependent, arm-independent)
     runs/<task>/<arm>/n<N>_s<seed>/train/     BC: lerobot-train on those demos
     runs/<task>/<arm>/n<N>_s<seed>/eval_<condition>/   lerobot-eval of the final checkpoint
+
+The depth setting (arms `config.DEPTH_ARMS`) adds its own units beside these, never changing them:
+
+    corpus_depth/                             hop-retarget --retarget.depth=true (same clips)
+    priors/hop_depth/                         pretraining on it, --policy.object_observation=depth
+    demos/<task>/depth_n<N>_s<seed>/          the same demos recorded with the env's depth image
+    runs/<task>/<depth arm>/...               BC on those, lerobot-eval --env.obs_type=pointcloud_pixels
 """
 
 from __future__ import annotations
 
+import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,11 +27,18 @@ from lerobot_hop.experiment.config import (
     ExperimentConfig,
     TaskRuns,
     TrainingConfig,
+    observation_of,
 )
 from lerobot_hop.experiment.units import Unit
+from lerobot_hop.features import DEPTH_IMAGE, STATE
+from lerobot_hop.robot.model import NUM_JOINTS
 
 BIN = Path(sys.executable).parent
 CORPUS_REPO_ID = "local/hop_corpus"
+DEPTH_CORPUS_REPO_ID = "local/hop_corpus_depth"
+DEPTH_SIZE = 128  # the envs' and the depth corpus's default depth_size
+# the hop policy's object encoder for the depth arms (its dataset also holds the point cloud)
+HOP_DEPTH = ["--policy.type=hop", "--policy.object_observation=depth"]
 # demo seeds of run seed s start here; evaluation seeds (EvalConfig.seed, 1000 + episode) stay below
 DEMO_SEED_STRIDE = 10_000
 ENV = {"HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
@@ -39,6 +54,10 @@ class Run:
     seed: int
     train: Unit
     evals: dict[str, Unit]
+
+    @property
+    def observation(self) -> str:
+        return observation_of(self.arm)
 
 
 def checkpoint(unit: Unit) -> Path:
@@ -60,62 +79,106 @@ def _train_command(cfg: ExperimentConfig, training: TrainingConfig, init: list[s
     return command
 
 
-def corpus_unit(cfg: ExperimentConfig) -> Unit:
-    out = cfg.output_dir / "corpus"
+def corpus_unit(cfg: ExperimentConfig, depth: bool = False) -> Unit:
+    """The retargeted corpus; with `depth`, the same clips and attempts with a depth image per step."""
+    out = cfg.output_dir / ("corpus_depth" if depth else "corpus")
     command = [
         sys.executable, "-m", "lerobot_hop.retarget.run", "--clips.source=synthetic",
         f"--clips.num={cfg.corpus.num_clips}", f"--attempts={cfg.corpus.attempts}",
-        f"--chunk_size={cfg.corpus.chunk_size}", f"--output_dir={out}", f"--repo_id={CORPUS_REPO_ID}",
+        f"--chunk_size={cfg.corpus.chunk_size}", f"--output_dir={out}",
+        f"--repo_id={DEPTH_CORPUS_REPO_ID if depth else CORPUS_REPO_ID}",
     ]  # fmt: skip
+    if depth:
+        command.append("--retarget.depth=true")
     # hop-retarget resumes from its finished chunks; exit 2 = some clips failed, the rest exported
-    return Unit("corpus", command, out, resumes=True, ok_exit_codes=(0, 2), env=ENV)
+    name = "corpus depth" if depth else "corpus"
+    return Unit(name, command, out, resumes=True, ok_exit_codes=(0, 2), env=ENV)
 
 
 def prior_unit(cfg: ExperimentConfig, prior: str, corpus: Unit) -> Unit:
-    init = ["--policy.type=hop"] + (["--policy.mask_object_observation=true"] if prior == "hand_only" else [])
+    if prior == "hop_depth":
+        init = HOP_DEPTH
+    else:
+        init = ["--policy.type=hop"]
+        if prior == "hand_only":
+            init = [*init, "--policy.mask_object_observation=true"]
     out = cfg.output_dir / "priors" / prior
     dataset = corpus.workdir / "dataset"
-    command = _train_command(cfg, cfg.pretrain, init, dataset, CORPUS_REPO_ID, out, seed=0, hop=True)
+    repo_id = DEPTH_CORPUS_REPO_ID if prior == "hop_depth" else CORPUS_REPO_ID
+    command = _train_command(cfg, cfg.pretrain, init, dataset, repo_id, out, seed=0, hop=True)
     return Unit(f"pretrain {prior}", command, out, needs=(corpus,), env=ENV)
 
 
-def demos_unit(cfg: ExperimentConfig, task: str, num_demos: int, seed: int) -> Unit:
-    out = cfg.output_dir / "demos" / task / f"n{num_demos}_s{seed}"
+def demos_unit(
+    cfg: ExperimentConfig, task: str, num_demos: int, seed: int, observation: str = "pointcloud"
+) -> Unit:
+    """The demos of one (task, N, seed); "depth" records them with the env's depth image (same seeds,
+    so the same episodes)."""
+    depth = observation == "depth"
+    out = cfg.output_dir / "demos" / task / f"{'depth_' if depth else ''}n{num_demos}_s{seed}"
     command = [
         sys.executable, "-m", "lerobot_hop.envs.record", f"--env-type={task}", f"--num-demos={num_demos}",
-        f"--root={out}", f"--repo-id={demos_repo_id(task, num_demos, seed)}",
+        f"--root={out}", f"--repo-id={demos_repo_id(task, num_demos, seed, observation)}",
         f"--seed={DEMO_SEED_STRIDE * (seed + 1)}",
     ]  # fmt: skip
-    return Unit(f"demos {task} n{num_demos} s{seed}", command, out, env=ENV)
+    if depth:
+        command.append("--obs-type=pointcloud_pixels")
+    name = f"demos {task}{' depth' if depth else ''} n{num_demos} s{seed}"
+    return Unit(name, command, out, env=ENV)
 
 
-def demos_repo_id(task: str, num_demos: int, seed: int) -> str:
-    return f"local/{task}_n{num_demos}_s{seed}"
+def demos_repo_id(task: str, num_demos: int, seed: int, observation: str = "pointcloud") -> str:
+    return f"local/{task}_{'depth_' if observation == 'depth' else ''}n{num_demos}_s{seed}"
+
+
+def _diffusion_init(cfg: ExperimentConfig, depth: bool) -> list[str]:
+    d = cfg.diffusion
+    init = [
+        "--policy.type=diffusion", f"--policy.down_dims=[{','.join(map(str, d.down_dims))}]",
+        f"--policy.n_obs_steps={d.n_obs_steps}", f"--policy.horizon={d.horizon}",
+        f"--policy.n_action_steps={d.n_action_steps}",
+        f"--policy.noise_scheduler_type={d.noise_scheduler_type}",
+        f"--policy.num_inference_steps={d.num_inference_steps}",
+    ]  # fmt: skip
+    if depth:
+        # Proprio and the depth image only (the demos also hold the point cloud, which diffusion
+        # would take as environment_state). LeRobot's image path: a ResNet-18 from scratch with
+        # GroupNorm (Diffusion Policy's choice without pretrained weights); it takes 3 channels, so
+        # the image is declared (3, H, W) and ImageNet's per-channel stats (the default
+        # --dataset.use_imagenet_stats=true) normalise the (1, H, W) depth frames into 3 channels.
+        features = {
+            STATE: {"type": "STATE", "shape": [NUM_JOINTS]},
+            DEPTH_IMAGE: {"type": "VISUAL", "shape": [3, DEPTH_SIZE, DEPTH_SIZE]},
+        }
+        init += [
+            f"--policy.input_features={json.dumps(features)}", "--dataset.use_imagenet_stats=true",
+            "--policy.pretrained_backbone_weights=null", "--policy.use_group_norm=true",
+            f"--policy.resize_shape=[{','.join(map(str, d.resize_shape))}]",
+            f"--policy.crop_ratio={d.crop_ratio}",
+            f"--policy.spatial_softmax_num_keypoints={d.spatial_softmax_num_keypoints}",
+        ]  # fmt: skip
+    return init
 
 
 def bc_unit(cfg: ExperimentConfig, runs: TaskRuns, arm: str, num_demos: int, seed: int, demos: Unit,
             priors: dict[str, Unit]) -> Unit:  # fmt: skip
     out = cfg.output_dir / "runs" / runs.task / arm / f"n{num_demos}_s{seed}" / "train"
     needs: tuple[Unit, ...] = (demos,)
-    if arm == "diffusion":
-        d = cfg.diffusion
-        init = [
-            "--policy.type=diffusion", f"--policy.down_dims=[{','.join(map(str, d.down_dims))}]",
-            f"--policy.n_obs_steps={d.n_obs_steps}", f"--policy.horizon={d.horizon}",
-            f"--policy.n_action_steps={d.n_action_steps}",
-            f"--policy.noise_scheduler_type={d.noise_scheduler_type}",
-            f"--policy.num_inference_steps={d.num_inference_steps}",
-        ]  # fmt: skip
+    diffusion = arm in ("diffusion", "diffusion_depth")
+    if diffusion:
+        init = _diffusion_init(cfg, depth=arm == "diffusion_depth")
     elif arm == "hop_scratch":
         init = ["--policy.type=hop"]
+    elif arm == "hop_depth_scratch":
+        init = HOP_DEPTH
     else:
         prior = priors[PRIOR_OF_ARM[arm]]
         init = [f"--policy.path={checkpoint(prior)}"]
         if arm == "hand_only_pretrained":  # finetune with the object: its PointNet starts untrained
             init.append("--policy.mask_object_observation=false")
         needs += (prior,)
-    repo_id = demos_repo_id(runs.task, num_demos, seed)
-    command = _train_command(cfg, cfg.bc, init, demos.workdir, repo_id, out, seed, hop=arm != "diffusion")
+    repo_id = demos_repo_id(runs.task, num_demos, seed, observation_of(arm))
+    command = _train_command(cfg, cfg.bc, init, demos.workdir, repo_id, out, seed, hop=not diffusion)
     return Unit(f"bc {runs.task} {arm} n{num_demos} s{seed}", command, out, needs=needs, env=ENV)
 
 
@@ -126,7 +189,9 @@ CONDITION_FLAGS = {
 }
 
 
-def eval_unit(cfg: ExperimentConfig, train: Unit, task: str, condition: str) -> Unit:
+def eval_unit(
+    cfg: ExperimentConfig, train: Unit, task: str, condition: str, observation: str = "pointcloud"
+) -> Unit:
     out = train.workdir.parent / f"eval_{condition}"
     e = cfg.eval
     command = [
@@ -135,23 +200,32 @@ def eval_unit(cfg: ExperimentConfig, train: Unit, task: str, condition: str) -> 
         f"--eval.n_episodes={e.n_episodes}", f"--eval.batch_size={e.batch_size}", f"--seed={e.seed}",
         f"--policy.device={cfg.device}", f"--output_dir={out}", *CONDITION_FLAGS[condition],
     ]  # fmt: skip
+    if observation == "depth":
+        command.append("--env.obs_type=pointcloud_pixels")
     return Unit(f"eval {train.name.removeprefix('bc ')} {condition}", command, out, needs=(train,), env=ENV)
 
 
 def build_plan(cfg: ExperimentConfig) -> tuple[list[Unit], list[Run]]:
     """All units in a runnable order (inputs first), and the BC runs they make up."""
-    corpus = corpus_unit(cfg)
-    priors = {prior: prior_unit(cfg, prior, corpus) for prior in cfg.priors}
-    units = ([corpus] if priors else []) + list(priors.values())
+    corpora = {depth: corpus_unit(cfg, depth) for depth in (False, True)}
+    priors = {prior: prior_unit(cfg, prior, corpora[prior == "hop_depth"]) for prior in cfg.priors}
+    needed = [corpus for depth, corpus in corpora.items() if any((p == "hop_depth") == depth for p in priors)]
+    units = needed + list(priors.values())
     runs: list[Run] = []
     for task_runs in cfg.tasks:
+        observations = [
+            o for o in ("pointcloud", "depth") if any(observation_of(a) == o for a in task_runs.arms)
+        ]
         for num_demos in task_runs.num_demos:
             for seed in task_runs.seeds:
-                demos = demos_unit(cfg, task_runs.task, num_demos, seed)
-                units.append(demos)
+                demos = {o: demos_unit(cfg, task_runs.task, num_demos, seed, o) for o in observations}
+                units += demos.values()
                 for arm in task_runs.arms:
-                    train = bc_unit(cfg, task_runs, arm, num_demos, seed, demos, priors)
-                    evals = {c: eval_unit(cfg, train, task_runs.task, c) for c in task_runs.conditions}
+                    observation = observation_of(arm)
+                    train = bc_unit(cfg, task_runs, arm, num_demos, seed, demos[observation], priors)
+                    evals = {
+                        c: eval_unit(cfg, train, task_runs.task, c, observation) for c in task_runs.conditions
+                    }
                     units += [train, *evals.values()]
                     runs.append(Run(task_runs.task, arm, num_demos, seed, train, evals))
     return units, runs

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_hop.experiment.config import ARMS, CONDITIONS, ExperimentConfig
+from lerobot_hop.experiment.config import ARMS, CONDITIONS, DEPTH_ARMS, ExperimentConfig, observation_of
 from lerobot_hop.experiment.plan import Run, checkpoint
 
 # lerobot-train logs "step:100 smpl:6K ep:29 epch:0.58 loss:0.279 ..." every log_freq steps; it
@@ -42,6 +42,7 @@ def collect(cfg: ExperimentConfig, runs: list[Run]) -> list[dict]:
                 {
                     "task": run.task,
                     "arm": run.arm,
+                    "observation": run.observation,  # of the object: "pointcloud" or "depth" image
                     "num_demos": run.num_demos,
                     "seed": run.seed,
                     "condition": condition,
@@ -84,16 +85,24 @@ def markdown(cfg: ExperimentConfig, entries: list[dict]) -> str:
         + (
             f" Diffusion: LeRobot's, down_dims {cfg.diffusion.down_dims}, "
             f"{cfg.diffusion.noise_scheduler_type} {cfg.diffusion.num_inference_steps} steps."
-            if any("diffusion" in runs.arms for runs in cfg.tasks)
+            if any(arm in runs.arms for runs in cfg.tasks for arm in ("diffusion", "diffusion_depth"))
+            else ""
+        )
+        + (
+            " Depth arms (observation `depth`) see the task's 128×128 depth image instead of the object "
+            "point cloud: HOP's depth CNN (hop_depth_pretrained: the prior pretrained on the depth corpus), "
+            "diffusion's ResNet-18 from scratch at {}×{}.".format(*cfg.diffusion.resize_shape)
+            if any(arm in DEPTH_ARMS for runs in cfg.tasks for arm in runs.arms)
             else ""
         ),
         "",
-        "| task | arm | demos | condition | success | seeds |",
-        "|---|---|---|---|---|---|",
+        "| task | arm | observation | demos | condition | success | seeds |",
+        "|---|---|---|---|---|---|---|",
     ]
     for (task, arm, demos, condition), s in summary.items():
+        success = f"{s['mean']:.0%} ± {s['std']:.0%}"
         lines.append(
-            f"| {task} | {arm} | {demos} | {condition} | {s['mean']:.0%} ± {s['std']:.0%} | {s['seeds']} |"
+            f"| {task} | {arm} | {observation_of(arm)} | {demos} | {condition} | {success} | {s['seeds']} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -108,7 +117,8 @@ def _plot_success_vs_demos(ax, summary: dict[tuple, dict], task: str) -> None:
         if points:
             means = [p[1]["mean"] for p in points]
             stds = [p[1]["std"] for p in points]
-            ax.errorbar([p[0] for p in points], means, yerr=stds, marker="o", capsize=4, label=arm)
+            style = "--" if arm in DEPTH_ARMS else "-"
+            ax.errorbar([p[0] for p in points], means, yerr=stds, fmt=style, marker="o", capsize=4, label=arm)
     ax.set(title=task, xlabel="demos", ylabel="success rate (nominal)", ylim=(-0.05, 1.05))
     ax.legend(fontsize=8)
 
@@ -181,7 +191,15 @@ def write_report(cfg: ExperimentConfig, runs: list[Run]) -> dict:
         "scale": cfg.scale,
         "runs": entries,
         "summary": [
-            {"task": k[0], "arm": k[1], "num_demos": k[2], "condition": k[3], **v} for k, v in summary.items()
+            {
+                "task": k[0],
+                "arm": k[1],
+                "observation": observation_of(k[1]),
+                "num_demos": k[2],
+                "condition": k[3],
+                **v,
+            }
+            for k, v in summary.items()
         ],
     }
     (out / "results.json").write_text(json.dumps(results, indent=2))

@@ -21,3 +21,10 @@ tasks:
     seeds: [0]
     arms: [hop_pretrained, hop_scratch, diffusion]
     conditions: [nominal]
+  # the depth setting (the paper's real-robot table): HOP's prior pretrained on the depth corpus,
+  # the same network from scratch, and LeRobot's diffusion, all on the task's depth image
+  - task: hop_grasp_lift
+    num_demos: [50]
+    seeds: [0]
+    arms: [hop_depth_pretrained, hop_depth_scratch, diffusion_depth]
+    conditions: [nominal]

@@ -23,3 +23,9 @@ tasks:
     seeds: [0, 1, 2]
     arms: [hop_pretrained, hop_scratch, hand_only_pretrained, diffusion]
     conditions: [nominal]
+  # the depth setting (the paper's real-robot table: HOP 65 % vs diffusion 30 % on grasp & lift)
+  - task: hop_grasp_lift
+    num_demos: [15, 50]
+    seeds: [0, 1, 2]
+    arms: [hop_depth_pretrained, hop_depth_scratch, diffusion_depth]
+    conditions: [nominal, disturbance, held_out]
