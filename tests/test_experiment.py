@@ -96,6 +96,15 @@ def test_adding_a_seed_only_adds_units(tmp_path):
     assert len(after) > len(before)
 
 
+def test_report_only_runs_nothing_and_reports_what_finished(tmp_path):
+    from lerobot_hop.experiment.__main__ import main
+
+    assert main(["--scale=ci", f"--output_dir={tmp_path}", "--report_only=true"]) == 0
+    units, _ = build_plan(parse(["--scale=ci", f"--output_dir={tmp_path}"]))
+    assert not any(u.workdir.exists() or u.log.exists() for u in units)
+    assert json.loads((tmp_path / "results.json").read_text())["runs"] == []
+
+
 def test_unknown_arm_or_condition_is_refused():
     with pytest.raises(ValueError, match="unknown arms"):
         ExperimentConfig(tasks=[TaskRuns(arms=["hop_scratch", "resnet"])])

@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
             state = "done" if unit.done.exists() else "todo"
             print(f"[{state}] {unit.name}\n    {shlex.join(unit.command)}")
         return 0
-    outcomes = run_units(units)
+    outcomes = [] if cfg.report_only else run_units(units)
     results = write_report(cfg, runs)
     failed = [o for o in outcomes if o.status in ("failed", "blocked")]
     console.rule("[bold]results")
@@ -47,6 +47,9 @@ def main(argv: list[str] | None = None) -> int:
     console.print(f"{len(results['runs'])} evaluations in {cfg.output_dir}/results.json; plots beside it")
     for outcome in failed:
         console.print(f"[red]{outcome.status}[/] {outcome.unit.name}: {outcome.detail}")
+    if cfg.report_only:
+        todo = [unit for unit in units if not unit.done.exists()]
+        console.print(f"report only: {len(units) - len(todo)} of {len(units)} units done, {len(todo)} to run")
     return 2 if failed else 0
 
 

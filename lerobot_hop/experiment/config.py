@@ -114,6 +114,7 @@ class ExperimentConfig:
     eval: EvalConfig = field(default_factory=EvalConfig)
     tasks: list[TaskRuns] = field(default_factory=lambda: [TaskRuns()])
     dry_run: bool = False  # print the plan (every command) and stop
+    report_only: bool = False  # run nothing: report (and publish) the evaluations finished so far
 
     def __post_init__(self) -> None:
         if self.output_dir is None:
