@@ -242,7 +242,10 @@ class OpenCabinetExpert(ScriptedExpert):
     """Fingers down behind the handle bar, curl into a hook, pull the drawer out."""
 
     finger_offset = 0.027  # palm-frame z of the straight-down fingers' centre line
-    hook_depth = 0.107  # palm origin above the bar: the bar sits between the DIP joints and tips
+    # palm origin above the bar: the fingers reach ~6 cm below it, so curled they wrap under it. At
+    # 0.107 (the tips 1 mm below the bar) 5 mrad of arm-joint noise failed 3/8 openings: the tips
+    # caught on the bar instead; at 0.035-0.075 none did, and at 0.065 none at 20 mrad either.
+    hook_depth = 0.065
     pull_fraction = 0.95
 
     def plan(self, env: OpenCabinetEnv) -> tuple[np.ndarray, list[Segment]]:

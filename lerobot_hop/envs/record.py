@@ -8,6 +8,11 @@ with the pretraining dataset's features (`lerobot_hop.features.dataset_features`
 `observation.image`, stored as the depth corpus of `hop-retarget --retarget.depth=true` stores it
 (1-channel 8-bit PNG, one-channel stats). It appears at `--root` only when complete; an
 interrupted run leaves nothing there and can simply be rerun.
+
+`--action-noise SIGMA` records DART-style demos (Laskey et al., 2017): the env executes the expert's
+arm-joint targets plus Gaussian noise (SIGMA rad per joint and step), the dataset keeps the expert's
+own targets. The expert plans from its commands, not the perturbed joints, so its labels are what
+it would have done, and the policy sees states off the nominal path labelled with the way back.
 """
 
 from __future__ import annotations
@@ -44,6 +49,9 @@ from lerobot_hop.features import (
     STATE,
     dataset_features,
 )
+from lerobot_hop.robot.model import ARM_JOINTS
+
+NOISE_STREAM = 7  # the action-noise generator's stream beside the episode seed
 
 EXPERTS: dict[str, type[ScriptedExpert]] = {
     "hop_grasp_lift": GraspLiftExpert,
@@ -64,11 +72,16 @@ def make_task_env(env_type: str, episode_length: int = EPISODE_LENGTH, **kwargs)
     return gym.make(gym_id(env_type), max_episode_steps=episode_length, **kwargs)
 
 
-def run_expert_episode(env: gym.Env, expert: ScriptedExpert, seed: int, render: bool = False) -> Episode:
-    """One episode of the expert; frames pair each observation with the action taken from it
+def run_expert_episode(
+    env: gym.Env, expert: ScriptedExpert, seed: int, render: bool = False, action_noise: float = 0.0
+) -> Episode:
+    """One episode of the expert; frames pair each observation with the expert's action from it
     (and its depth image, with obs_type=pointcloud_pixels).
 
-    With `render`, `images` holds the RGB view before every step and after the last one."""
+    With `render`, `images` holds the RGB view before every step and after the last one. With
+    `action_noise`, the env executes the action plus N(0, action_noise²) on the arm joints (the
+    noise drawn from `seed`); the frames keep the expert's action."""
+    noise = np.random.default_rng([seed, NOISE_STREAM])
     obs, info = env.reset(seed=seed)
     task = env.unwrapped
     expert.reset(task)
@@ -88,7 +101,10 @@ def run_expert_episode(env: gym.Env, expert: ScriptedExpert, seed: int, render: 
         if PIXELS in obs:
             frame[DEPTH_IMAGE] = depth_frame(obs[PIXELS])
         frames.append(frame)
-        obs, _, terminated, truncated, info = env.step(action)
+        executed = action.copy()
+        if action_noise > 0:
+            executed[: len(ARM_JOINTS)] += noise.normal(0.0, action_noise, len(ARM_JOINTS)).astype(np.float32)
+        obs, _, terminated, truncated, info = env.step(executed)
     if render:
         images.append(env.render())
     return Episode(frames, bool(info["is_success"]), task.variant, images)
@@ -104,6 +120,7 @@ def record_demos(
     episode_length: int = EPISODE_LENGTH,
     progress: bool = True,
     obs_type: str = "pointcloud",
+    action_noise: float = 0.0,
     **env_kwargs,
 ):
     """Write `num_demos` successful expert episodes; returns the finalized LeRobotDataset.
@@ -111,8 +128,11 @@ def record_demos(
     Attempt k runs from seed `seed + k`, so the same arguments give the same dataset. The dataset
     is built beside `root` and renamed into place when complete (`staged_directory`), and
     `meta/hop_provenance.parquet` records each episode's seed and object. `obs_type` is the env's
-    (pointcloud_pixels: the depth image too, at the env's `depth_size`).
+    (pointcloud_pixels: the depth image too, at the env's `depth_size`); `action_noise` (rad) makes
+    DART demos (`run_expert_episode`).
     """
+    if action_noise < 0:
+        raise ValueError(f"action_noise must be >= 0, got {action_noise}")
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     root = Path(root)
@@ -129,7 +149,7 @@ def record_demos(
         attempts = 0
         with tqdm(total=num_demos, desc=f"{env_type} demos", disable=not progress) as bar:
             while dataset.num_episodes < num_demos and attempts < max_attempts:
-                episode = run_expert_episode(env, expert, seed + attempts)
+                episode = run_expert_episode(env, expert, seed + attempts, action_noise=action_noise)
                 if episode.success:
                     for frame in episode.frames:
                         dataset.add_frame(frame)
@@ -140,6 +160,7 @@ def record_demos(
                             "env_type": env_type,
                             "seed": seed + attempts,
                             "object": episode.variant,
+                            "action_noise": action_noise,
                         }
                     )
                     bar.update(1)
@@ -155,7 +176,8 @@ def record_demos(
             dataset,
             repo_id,
             f"{num_demos} successful scripted-expert demos of {env_type} (seeds from {seed})"
-            + (", with the env's depth image." if depth_size else "."),
+            + (", with the env's depth image" if depth_size else "")
+            + (f", executed with N(0, {action_noise}²) rad arm-joint noise (DART)." if action_noise else "."),
             tags=("hop", "scripted-demos", env_type, "xarm7", "allegro"),
         )
     return LeRobotDataset(repo_id, root=root)
@@ -181,6 +203,12 @@ def main(argv: list[str] | None = None) -> None:
         default="pointcloud",
         help="pointcloud_pixels also records the env's depth image as observation.image",
     )
+    parser.add_argument(
+        "--action-noise",
+        type=float,
+        default=0.0,
+        help="DART demos: std (rad) of the Gaussian noise added to the executed arm-joint targets",
+    )
     args = parser.parse_args(argv)
     kwargs = {} if args.object_set is None else {"object_set": args.object_set}
     dataset = record_demos(
@@ -191,6 +219,7 @@ def main(argv: list[str] | None = None) -> None:
         args.seed,
         args.max_attempts,
         obs_type=args.obs_type,
+        action_noise=args.action_noise,
         **kwargs,
     )
     print(f"wrote {dataset.num_episodes} episodes, {dataset.num_frames} frames to {args.root}")

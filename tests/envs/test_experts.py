@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from lerobot_hop.envs.configs import gym_id
-from lerobot_hop.envs.record import EXPERTS, run_expert_episode
+from lerobot_hop.envs.experts import OpenCabinetExpert
+from lerobot_hop.envs.record import EXPERTS, make_task_env, run_expert_episode
 
 # DESIGN.md / issue 6: the expert must succeed this often (measured over 50 episodes in
 # the slow test and in benchmarks/envs.py).
@@ -76,3 +77,12 @@ def test_round_footprints_are_told_from_boxes():
     assert footprint_is_round(object_geometry("024_bowl").hull_vertices)
     assert not footprint_is_round(object_geometry("036_wood_block").hull_vertices)  # square: corners
     assert not footprint_is_round(object_geometry("010_potted_meat_can").hull_vertices)
+
+
+def test_cabinet_hook_tolerates_arm_noise():
+    """A policy is never exactly on the expert's path: with 10 mrad of arm-joint noise per step the
+    hook must still catch the bar (a hook 1 mm under the bar failed most such episodes)."""
+    env = make_task_env("hop_open_cabinet")
+    outcomes = [run_expert_episode(env, OpenCabinetExpert(), s, action_noise=0.01).success for s in range(4)]
+    env.close()
+    assert all(outcomes), outcomes

@@ -206,3 +206,17 @@ def test_record_demos_with_depth_stores_the_envs_depth_image_as_the_corpus_does(
         stored = np.rint(dataset[index][DEPTH_IMAGE].numpy() * 255).astype(np.uint8)
         assert stored.shape == (1, 128, 128)
         np.testing.assert_array_equal(stored[0], np.asarray(replay.frames[index][DEPTH_IMAGE]))
+
+
+def test_dart_demos_execute_noise_but_keep_the_experts_labels():
+    """With action noise the arm leaves the nominal path while the labels stay the expert's plan."""
+    env = make_task_env("hop_open_cabinet")
+    nominal = run_expert_episode(env, OpenCabinetExpert(), seed=3)
+    noisy = run_expert_episode(env, OpenCabinetExpert(), seed=3, action_noise=0.03)
+    env.close()
+    steps = min(len(nominal.frames), len(noisy.frames))
+    actions = [np.stack([f["action"] for f in e.frames[:steps]]) for e in (nominal, noisy)]
+    states = [np.stack([f["observation.state"] for f in e.frames[:steps]]) for e in (nominal, noisy)]
+    np.testing.assert_allclose(actions[0], actions[1], atol=1e-6)
+    arm_gap = np.abs(states[0][:, :7] - states[1][:, :7]).max(axis=1)
+    assert arm_gap[0] == 0.0 and arm_gap[1:].mean() > 0.005  # the noise moved the arm, from step 1 on
