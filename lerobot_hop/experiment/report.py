@@ -66,8 +66,12 @@ def summarise(entries: list[dict]) -> dict[tuple, dict]:
         groups[(e["task"], e["arm"], e["num_demos"], e["condition"])].append(e["success_rate"])
     return {
         key: {"mean": float(np.mean(v)), "std": float(np.std(v)), "seeds": len(v)}
-        for key, v in sorted(groups.items(), key=lambda kv: (kv[0][0], _arm_order(kv[0][1]), *kv[0][2:]))
+        for key, v in sorted(groups.items(), key=lambda kv: _row_order(*kv[0]))
     }
+
+
+def _row_order(task: str, arm: str, num_demos: int, condition: str) -> tuple:
+    return task, _arm_order(arm), num_demos, CONDITIONS.index(condition)
 
 
 def _arm_order(arm: str) -> int:
@@ -96,14 +100,17 @@ def markdown(cfg: ExperimentConfig, entries: list[dict]) -> str:
             else ""
         ),
         "",
-        "| task | arm | observation | demos | condition | success | seeds |",
-        "|---|---|---|---|---|---|---|",
+        "Each cell: mean ± std over the seeds, with their number in brackets.",
+        "",
+        "| task | arm | observation | demos | " + " | ".join(CONDITIONS) + " |",
+        "|---|---|---|---|" + "---|" * len(CONDITIONS),
     ]
+    rows: dict[tuple, dict[str, str]] = defaultdict(dict)
     for (task, arm, demos, condition), s in summary.items():
-        success = f"{s['mean']:.0%} ± {s['std']:.0%}"
-        lines.append(
-            f"| {task} | {arm} | {observation_of(arm)} | {demos} | {condition} | {success} | {s['seeds']} |"
-        )
+        rows[(task, arm, demos)][condition] = f"{s['mean']:.0%} ± {s['std']:.0%} ({s['seeds']})"
+    for (task, arm, demos), cells in rows.items():
+        conditions = " | ".join(cells.get(c, "–") for c in CONDITIONS)
+        lines.append(f"| {task} | {arm} | {observation_of(arm)} | {demos} | {conditions} |")
     return "\n".join(lines) + "\n"
 
 
