@@ -119,15 +119,24 @@ def _nominal_points(summary: dict[tuple, dict], task: str, arm: str) -> list[tup
 
 
 def _plot_success_vs_demos(ax, summary: dict[tuple, dict], task: str) -> None:
-    for arm in ARMS:
+    demo_counts = sorted({k[2] for k in summary if k[0] == task})
+    extent = max(demo_counts) - min(demo_counts) or max(demo_counts)
+    spread = 0.02 * extent  # arms side by side
+    drawn = [arm for arm in ARMS if _nominal_points(summary, task, arm)]
+    for i, arm in enumerate(drawn):
         points = _nominal_points(summary, task, arm)
         if points:
             means = [p[1]["mean"] for p in points]
             stds = [p[1]["std"] for p in points]
             style = "--" if arm in DEPTH_ARMS else "-"
-            ax.errorbar([p[0] for p in points], means, yerr=stds, fmt=style, marker="o", capsize=4, label=arm)
+            x = [p[0] + (i - (len(drawn) - 1) / 2) * spread for p in points]
+            seeds = "/".join(str(p[1]["seeds"]) for p in points)
+            label = f"{arm} (seeds: {seeds})"
+            ax.errorbar(x, means, yerr=stds, fmt=style, marker="o", capsize=4, label=label)
+    ax.set_xticks(demo_counts)
+    ax.set_xlim(min(demo_counts) - 0.15 * extent, max(demo_counts) + 0.15 * extent)
     ax.set(title=task, xlabel="demos", ylabel="success rate (nominal)", ylim=(-0.05, 1.05))
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7)
 
 
 def _plot_conditions(ax, summary: dict[tuple, dict], task: str) -> None:
@@ -139,7 +148,11 @@ def _plot_conditions(ax, summary: dict[tuple, dict], task: str) -> None:
         stats = [summary.get((task, a, demos, condition)) for a in arms]
         means = [s["mean"] if s else 0.0 for s in stats]
         stds = [s["std"] if s else 0.0 for s in stats]
-        ax.bar(np.arange(len(arms)) + i * width, means, width, yerr=stds, capsize=3, label=condition)
+        x = np.arange(len(arms)) + i * width
+        ax.bar(x, means, width, yerr=stds, capsize=3, label=condition)
+        for xi, mean, stat in zip(x, means, stats, strict=True):
+            if stat:  # how many seeds the bar averages
+                ax.text(xi, mean + 0.02, f"n={stat['seeds']}", ha="center", fontsize=6)
     ax.set_xticks(np.arange(len(arms)) + width * (len(conditions) - 1) / 2, arms, rotation=20, fontsize=8)
     ax.set(title=f"{task}, {demos} demos", ylabel="success rate", ylim=(0, 1.05))
     ax.legend(fontsize=8)
