@@ -79,6 +79,10 @@ def _train_command(cfg: ExperimentConfig, training: TrainingConfig, init: list[s
     return command
 
 
+def corpus_repo_id(depth: bool) -> str:
+    return DEPTH_CORPUS_REPO_ID if depth else CORPUS_REPO_ID
+
+
 def corpus_unit(cfg: ExperimentConfig, depth: bool = False) -> Unit:
     """The retargeted corpus; with `depth`, the same clips and attempts with a depth image per step."""
     out = cfg.output_dir / ("corpus_depth" if depth else "corpus")
@@ -86,7 +90,7 @@ def corpus_unit(cfg: ExperimentConfig, depth: bool = False) -> Unit:
         sys.executable, "-m", "lerobot_hop.retarget.run", "--clips.source=synthetic",
         f"--clips.num={cfg.corpus.num_clips}", f"--attempts={cfg.corpus.attempts}",
         f"--chunk_size={cfg.corpus.chunk_size}", f"--output_dir={out}",
-        f"--repo_id={DEPTH_CORPUS_REPO_ID if depth else CORPUS_REPO_ID}",
+        f"--repo_id={corpus_repo_id(depth)}",
     ]  # fmt: skip
     if depth:
         command.append("--retarget.depth=true")
@@ -104,7 +108,7 @@ def prior_unit(cfg: ExperimentConfig, prior: str, corpus: Unit) -> Unit:
             init = [*init, "--policy.mask_object_observation=true"]
     out = cfg.output_dir / "priors" / prior
     dataset = corpus.workdir / "dataset"
-    repo_id = DEPTH_CORPUS_REPO_ID if prior == "hop_depth" else CORPUS_REPO_ID
+    repo_id = corpus_repo_id(depth=prior == "hop_depth")
     command = _train_command(cfg, cfg.pretrain, init, dataset, repo_id, out, seed=0, hop=True)
     return Unit(f"pretrain {prior}", command, out, needs=(corpus,), env=ENV)
 
