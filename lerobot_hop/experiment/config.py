@@ -68,9 +68,10 @@ class DiffusionArmConfig:
     n_action_steps: int = 8
     noise_scheduler_type: str = "DDIM"
     num_inference_steps: int = 10
-    # diffusion_depth only: its ResNet-18 sees the depth image resized to `resize_shape`, randomly
-    # cropped to crop_ratio of it in training (centre crop at eval), as Diffusion Policy does
-    resize_shape: list[int] = field(default_factory=lambda: [96, 96])
+    # diffusion_depth only: its ResNet-18 sees the depth image resized to `resize_shape` (64x64: the
+    # resolution the hop depth CNN sees, its depth_downsample 2), randomly cropped to crop_ratio of it
+    # in training (centre crop at eval), as Diffusion Policy does
+    resize_shape: list[int] = field(default_factory=lambda: [64, 64])
     crop_ratio: float = 0.875
     spatial_softmax_num_keypoints: int = 32
 

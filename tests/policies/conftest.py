@@ -15,6 +15,13 @@ def tiny_dataset_root(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="session")
+def tiny_depth_dataset_root(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("hop_depth_data") / "hop_tiny_depth"
+    write_tiny_dataset(root, repo_id="local/hop_tiny_depth", n_episodes=4, depth_size=16)
+    return root
+
+
+@pytest.fixture(scope="session")
 def trained_checkpoint(tiny_dataset_root, tmp_path_factory) -> Path:
     """pretrained_model/ folder of a 30-step `python -m lerobot_hop.policies.hop.train` run (lerobot-train
     with the batched window reader) on the tiny dataset."""

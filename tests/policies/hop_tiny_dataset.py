@@ -4,7 +4,8 @@ Each episode places an object (a 100-point blob) at a random spot; the 23 joints
 start toward a target that is a fixed linear function of the object centre, and the action at t is
 the joint target reached at t + 1. So the action depends on both the proprio history and the object,
 which the object-mask test relies on. `scale` and `offset` change the dataset's statistics. The
-features are the project's shared contract (`lerobot_hop.features`), environment_state included.
+features are the project's shared contract (`lerobot_hop.features`), environment_state included, and
+with `depth_size` a random 8-bit depth image per frame, stored as the depth corpus stores it.
 """
 
 from pathlib import Path
@@ -12,8 +13,8 @@ from pathlib import Path
 import numpy as np
 from lerobot.datasets import LeRobotDataset
 
-from lerobot_hop.datasets.export import create_dataset
-from lerobot_hop.features import ENVIRONMENT_STATE, NUM_POINTS
+from lerobot_hop.datasets.export import create_dataset, depth_frame
+from lerobot_hop.features import DEPTH_IMAGE, ENVIRONMENT_STATE, NUM_POINTS, dataset_features
 
 STATE_DIM = 23
 
@@ -47,12 +48,16 @@ def write_tiny_dataset(
     seed: int = 0,
     scale: float = 1.0,
     offset: float = 0.0,
+    depth_size: int | None = None,
 ) -> LeRobotDataset:
     """Write and finalize the dataset under `root`; returns the (write-mode) dataset object."""
     rng = np.random.default_rng(seed)
-    dataset = create_dataset(repo_id, root)
+    dataset = create_dataset(repo_id, root, dataset_features(depth_size=depth_size))
     for _ in range(n_episodes):
         episode = make_episode(rng, episode_length, scale, offset)
+        if depth_size is not None:
+            depth = rng.integers(0, 256, size=(episode_length, depth_size, depth_size), dtype=np.uint8)
+            episode[DEPTH_IMAGE] = [depth_frame(image) for image in depth]
         for t in range(episode_length):
             dataset.add_frame(
                 {key: value[t] for key, value in episode.items()} | {"task": "reach the object"}

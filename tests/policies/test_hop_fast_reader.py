@@ -13,15 +13,34 @@ from lerobot_hop.policies.hop import fast_reader
 from lerobot_hop.policies.hop.configuration_hop import HOPConfig
 
 
-def windows(root, episodes=None) -> LeRobotDataset:
-    meta = LeRobotDataset("local/hop_tiny", root=root).meta
+def windows(root, episodes=None, repo_id="local/hop_tiny") -> LeRobotDataset:
+    meta = LeRobotDataset(repo_id, root=root).meta
     delta = resolve_delta_timestamps(HOPConfig(device="cpu"), meta)
     return LeRobotDataset(meta.repo_id, root=root, episodes=episodes, delta_timestamps=delta)
 
 
 @pytest.mark.parametrize("episodes", [None, [1, 4]])
 def test_windowed_items_equal_lerobot_items(tiny_dataset_root, episodes):
-    dataset = windows(tiny_dataset_root, episodes)
+    check_items_equal(windows(tiny_dataset_root, episodes))
+
+
+@pytest.mark.parametrize("episodes", [None, [0, 3]])
+def test_windowed_depth_items_equal_lerobot_items(tiny_depth_dataset_root, episodes):
+    """Depth frames come from the decoded uint8 cache exactly as LeRobot's PNG reader serves them."""
+    dataset = windows(tiny_depth_dataset_root, episodes, repo_id="local/hop_tiny_depth")
+    assert dataset.meta.image_keys == ["observation.image"]
+    item = check_items_equal(dataset)
+    assert item["observation.image"].shape == (16, 1, 16, 16)
+
+
+def test_image_transforms_keep_lerobot_reader(tiny_depth_dataset_root):
+    dataset = windows(tiny_depth_dataset_root, repo_id="local/hop_tiny_depth")
+    dataset.set_image_transforms(lambda image: image)
+    assert fast_reader.windowed(dataset) is dataset
+
+
+def check_items_equal(dataset: LeRobotDataset) -> dict:
+    """Assert WindowedDataset's items equal LeRobot's on padded and interior windows; one item."""
     fast = fast_reader.WindowedDataset(dataset)
     # Episode starts (padded windows), interiors and episode ends.
     indices = sorted({0, 1, 15, 16, 39, 40, 41, 55, len(dataset) - 1, *range(2, len(dataset), 9)})
@@ -37,6 +56,7 @@ def test_windowed_items_equal_lerobot_items(tiny_dataset_root, episodes):
                 assert torch.equal(value, got[key]), key
             else:
                 assert value == got[key], key
+    return actual[-1]
 
 
 def test_dataloader_batches_equal_lerobot_batches(tiny_dataset_root):

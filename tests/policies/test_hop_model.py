@@ -8,7 +8,7 @@ from hop_helpers import hop_config, random_batch
 from lerobot.configs.types import FeatureType, PolicyFeature
 
 from lerobot_hop.policies.hop.configuration_hop import HOPConfig
-from lerobot_hop.policies.hop.modeling_hop import HOPPolicy
+from lerobot_hop.policies.hop.modeling_hop import DepthEncoder, HOPPolicy
 
 
 def make_policy(seed: int = 0, **overrides) -> HOPPolicy:
@@ -162,6 +162,16 @@ def test_depth_variant_trains_and_is_causal():
         online = policy.select_action(step)
     window = {k: batch[k][:1, :3] for k in ("observation.state", "observation.images.depth")}
     torch.testing.assert_close(online, policy.predict_action_chunk(window)[:, -1])
+
+
+def test_depth_downsample_is_the_cnn_on_the_area_averaged_image():
+    torch.manual_seed(0)
+    full, pooled = DepthEncoder(1, [8, 16], 32), DepthEncoder(1, [8, 16], 32, downsample=2)
+    pooled.load_state_dict(full.state_dict())  # same parameters: the pooling has none
+    images = torch.rand(3, 5, 1, 32, 32)
+    expected = full(images.unflatten(-1, (16, 2)).unflatten(-3, (16, 2)).mean(dim=(-3, -1)))
+    torch.testing.assert_close(pooled(images), expected)
+    assert pooled(images).shape == (3, 5, 32)
 
 
 def test_missing_object_observation_is_rejected():

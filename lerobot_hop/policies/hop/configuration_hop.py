@@ -52,6 +52,9 @@ class HOPConfig(PreTrainedConfig):
     # Object encoders.
     pointnet_hidden_dims: list[int] = field(default_factory=lambda: [64, 64])
     depth_channels: list[int] = field(default_factory=lambda: [16, 32, 64, 64])
+    # The depth CNN sees the image area-averaged by this factor (2: a 128x128 frame as 64x64, ~5x less
+    # compute for the 16 frames of every window; 1 keeps full resolution).
+    depth_downsample: int = 2
 
     # Training-time Gaussian noise on the normalised proprio input (0 disables it).
     proprio_noise_std: float = 0.1
@@ -84,6 +87,8 @@ class HOPConfig(PreTrainedConfig):
             raise ValueError(f"train_precision must be auto, bf16 or fp32, got {self.train_precision!r}.")
         if self.scheduler not in ("constant", "cosine"):
             raise ValueError(f"scheduler must be 'constant' or 'cosine', got {self.scheduler!r}.")
+        if self.depth_downsample < 1:
+            raise ValueError(f"depth_downsample must be >= 1, got {self.depth_downsample}.")
         if self.object_observation not in ("auto", "pointcloud", "depth"):
             raise ValueError(
                 f"object_observation must be auto, pointcloud or depth, got {self.object_observation!r}."

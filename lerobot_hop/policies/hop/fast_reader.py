@@ -6,19 +6,24 @@ lists and then tensors (one `torch.tensor` call per point of a (100, 3) cloud), 
 once into a tensor and serves a whole DataLoader batch as a few index gathers (torch's `__getitems__`
 protocol). Items are identical to LeRobot's (same keys, values, dtypes, `_is_pad` masks and task
 strings; tested); the data stays in the LeRobotDataset v3 files, and the cache costs RAM equal to the
-numeric columns' size. Datasets with videos, images or language columns keep LeRobot's reader.
+numeric columns' size. 8-bit image features (grey or RGB PNG frames, such as the depth corpus's) are
+decoded once into a uint8 tensor and served as LeRobot serves them (float32 in [0, 1], (C, H, W)):
+a 16-step depth window then costs a gather instead of 16 PNG decodes. Datasets with videos, other
+image modes, image transforms or language columns keep LeRobot's reader.
 
 lerobot-train builds its datasets inside `train()` and offers no hook to wrap them, so `install()`
 replaces `lerobot_train.make_train_eval_datasets` (the one seam there), for LeRobot versions it was
 checked against only; `python -m lerobot_hop.policies.hop.train` calls it.
 """
 
+import io
 import logging
 
 import lerobot
 import numpy as np
 import pyarrow as pa
 import torch
+from PIL import Image
 from lerobot.datasets import LeRobotDataset
 from lerobot.datasets.feature_utils import get_delta_indices
 from torch import Tensor
@@ -51,6 +56,32 @@ def column_tensor(table: pa.Table, key: str) -> Tensor:
     return torch.from_numpy(array)
 
 
+# PIL modes whose frames LeRobot serves through torchvision's ToTensor as uint8 / 255.
+UINT8_IMAGE_MODES = ("L", "RGB")
+
+
+def _png_bytes(table: pa.Table, key: str) -> list[bytes | None]:
+    return table.column(key).combine_chunks().field("bytes").to_pylist()
+
+
+def image_tensor(table: pa.Table, key: str) -> Tensor:
+    """A whole image column (PNG bytes) decoded into one (num_rows, C, H, W) uint8 tensor."""
+    frames = []
+    for data in _png_bytes(table, key):
+        array = np.asarray(Image.open(io.BytesIO(data)))
+        frames.append(array[None] if array.ndim == 2 else array.transpose(2, 0, 1))
+    return torch.from_numpy(np.stack(frames))
+
+
+def _image_reason(table: pa.Table, key: str) -> str | None:
+    """Why image column `key` is not served from a uint8 tensor, or None."""
+    data = _png_bytes(table.slice(0, 1), key)
+    if not data or data[0] is None:
+        return f"image feature {key} is not stored as bytes in the parquet files"
+    mode = Image.open(io.BytesIO(data[0])).mode
+    return None if mode in UINT8_IMAGE_MODES else f"image feature {key} has PIL mode {mode}"
+
+
 def _is_numeric(data_type: pa.DataType) -> bool:
     while pa.types.is_list(data_type) or pa.types.is_fixed_size_list(data_type):
         data_type = data_type.value_type
@@ -62,12 +93,17 @@ def _is_numeric(data_type: pa.DataType) -> bool:
 def unsupported_reason(dataset: LeRobotDataset) -> str | None:
     """Why `dataset` needs LeRobot's own reader, or None when WindowedDataset reproduces its items."""
     meta = dataset.meta
-    if meta.video_keys or meta.image_keys:
-        return "it has image or video features"
+    if meta.video_keys:
+        return "it has video features"
     if meta.has_language_columns:
         return "it has language columns"
-    schema = dataset.hf_dataset.data.schema
-    others = [field.name for field in schema if not _is_numeric(field.type)]
+    if meta.image_keys and dataset.image_transforms is not None:
+        return "it has image transforms"
+    table = dataset.hf_dataset.data
+    for key in meta.image_keys:
+        if (reason := _image_reason(table, key)) is not None:
+            return reason
+    others = [f.name for f in table.schema if f.name not in meta.image_keys and not _is_numeric(f.type)]
     return f"columns {others} are not numeric" if others else None
 
 
@@ -81,7 +117,11 @@ class WindowedDataset(torch.utils.data.Dataset):
         self.dataset = dataset
         meta = dataset.meta
         table = dataset.hf_dataset.data
-        self.columns = {key: column_tensor(table, key) for key in table.column_names}
+        self.image_keys = set(meta.image_keys)
+        self.columns = {
+            key: image_tensor(table, key) if key in self.image_keys else column_tensor(table, key)
+            for key in table.column_names
+        }
         deltas = get_delta_indices(dataset.delta_timestamps, meta.fps) if dataset.delta_timestamps else {}
         self.deltas = {key: torch.tensor(delta) for key, delta in deltas.items()}
         self.episode_start = torch.tensor(meta.episodes["dataset_from_index"])
@@ -111,9 +151,14 @@ class WindowedDataset(torch.utils.data.Dataset):
         rows = zip(*(batch[key].unbind(0) for key in keys), tasks, strict=True)
         return [dict(zip(keys, row[:-1], strict=True)) | {"task": row[-1]} for row in rows]
 
+    def column(self, key: str, rows: Tensor) -> Tensor:
+        """Column `key` at `rows` (any shape), in LeRobot's item dtype (images: float32 in [0, 1])."""
+        values = self.columns[key][rows]
+        return values.float().div_(255) if key in self.image_keys else values
+
     def batch(self, rows: Tensor) -> dict[str, Tensor | list[str]]:
         """Stacked items of dataset rows `rows` (B,): windows (B, T, ...) with `_is_pad` (B, T) masks."""
-        out = {key: column[rows] for key, column in self.columns.items() if key not in self.deltas}
+        out = {key: self.column(key, rows) for key in self.columns if key not in self.deltas}
         absolute = self.columns["index"][rows, None]
         episode = self.columns["episode_index"][rows]
         start, end = self.episode_start[episode, None], self.episode_end[episode, None]
@@ -121,7 +166,7 @@ class WindowedDataset(torch.utils.data.Dataset):
             query = absolute + delta
             out[f"{key}_is_pad"] = (query < start) | (query >= end)
             query = torch.minimum(torch.maximum(query, start), end - 1)  # pad with the episode's ends
-            out[key] = self.columns[key][self.row_of[query]]
+            out[key] = self.column(key, self.row_of[query])
         out["task"] = [self.tasks[i] for i in out["task_index"].tolist()]
         return out
 

@@ -43,10 +43,14 @@ class PointNetEncoder(nn.Module):
 
 
 class DepthEncoder(nn.Module):
-    """Four stride-2 conv layers with ELU, global average pool, linear: (..., C, H, W) -> (..., d)."""
+    """Area downsampling, four stride-2 conv layers with ELU, global average pool, linear.
 
-    def __init__(self, in_channels: int, channels: list[int], out_dim: int):
+    (..., C, H, W) -> (..., d). Convolutions run channels-last (about twice as fast on CPUs).
+    """
+
+    def __init__(self, in_channels: int, channels: list[int], out_dim: int, downsample: int = 1):
         super().__init__()
+        self.downsample = nn.AvgPool2d(downsample) if downsample > 1 else nn.Identity()
         layers: list[nn.Module] = []
         for width in channels:
             layers += [nn.Conv2d(in_channels, width, kernel_size=3, stride=2, padding=1), nn.ELU()]
@@ -56,7 +60,8 @@ class DepthEncoder(nn.Module):
 
     def forward(self, images: Tensor) -> Tensor:
         lead = images.shape[:-3]
-        features = self.conv(images.flatten(0, -4)).mean(dim=(-2, -1))
+        images = images.flatten(0, -4).contiguous(memory_format=torch.channels_last)
+        features = self.conv(self.downsample(images)).mean(dim=(-2, -1))
         return self.proj(features).unflatten(0, lead)
 
 
@@ -124,7 +129,7 @@ class HOPTransformer(nn.Module):
             self.object_encoder = PointNetEncoder(config.pointnet_hidden_dims, d)
         else:
             channels = config.input_features[config.object_feature_key].shape[0]
-            self.object_encoder = DepthEncoder(channels, config.depth_channels, d)
+            self.object_encoder = DepthEncoder(channels, config.depth_channels, d, config.depth_downsample)
         self.object_mask_token = nn.Parameter(torch.zeros(d))
         self.time_embedding = nn.Parameter(torch.zeros(config.n_obs_steps, d))
         self.ln_in = nn.LayerNorm(d)
