@@ -23,9 +23,9 @@ import lerobot
 import numpy as np
 import pyarrow as pa
 import torch
-from PIL import Image
 from lerobot.datasets import LeRobotDataset
 from lerobot.datasets.feature_utils import get_delta_indices
+from PIL import Image
 from torch import Tensor
 
 # LeRobot versions whose lerobot-train calls `make_train_eval_datasets(cfg)` by module-global name and
