@@ -16,8 +16,13 @@ Every figure comes with today's path (commit 34bb1a3, before issue 11) measured 
   actions) is shown beside it.
 - eval: 600-step episodes/min of `lerobot-eval --env.type=hop_grasp_lift --eval.batch_size=N`
   (N = 1 and 2; lerobot-eval renders its first 10 episodes to video, included). Not in `--quick`.
+- `--depth`: instead, training samples/s of the depth prior's config (`object_observation=depth`,
+  a 128x128 8-bit PNG depth frame per step) before the depth changes (LeRobot's reader, which the
+  column reader left image datasets to; the CNN at full resolution, contiguous layout) and with each
+  change added.
 
     .venv/bin/python benchmarks/policy.py --quick --json outputs/bench_policy.json   # < 2 min
+    .venv/bin/python benchmarks/policy.py --depth --json outputs/bench_policy_depth.json
     .venv/bin/python benchmarks/policy.py --device cuda
 
 On a shared machine run torch on one thread (the default) with the process CPU clock (the default on
@@ -43,9 +48,10 @@ from lerobot.datasets import EpisodeAwareSampler, LeRobotDataset
 from lerobot.datasets.factory import resolve_delta_timestamps
 from lerobot.policies.factory import make_pre_post_processors
 
+from lerobot_hop.datasets.export import depth_frame
 from lerobot_hop.policies.hop import fast_reader
 from lerobot_hop.policies.hop.configuration_hop import HOPConfig
-from lerobot_hop.policies.hop.modeling_hop import HOPPolicy, PointNetEncoder
+from lerobot_hop.policies.hop.modeling_hop import DepthEncoder, HOPPolicy, PointNetEncoder
 
 STATE_DIM, N_POINTS, FPS = 23, 100, 20
 REPO_ID = "bench/hop"
@@ -59,10 +65,19 @@ TRAIN_PATHS = {
     "+ glibc keeps freed memory": ("new", "windowed", True, "fp32"),
     "new: + bf16 training autocast": ("new", "windowed", True, "auto"),
 }
+# The depth prior's training path: name: (window reader, --policy.depth_downsample, channels-last CNN)
+DEPTH_PATHS = {
+    "depth before: LeRobot's PNG reader, full-resolution CNN": ("lerobot", 1, False),
+    "+ decoded uint8 image cache (WindowedDataset)": ("windowed", 1, False),
+    "+ channels-last convolutions": ("windowed", 1, True),
+    "depth now: + 2x area downsampling": ("windowed", 2, True),
+}
+DEPTH_SIZE = 128
 CLOCK = [time.perf_counter]
 
 
-def write_dataset(root: Path, episodes: int = 8, length: int = 100) -> None:
+def write_dataset(root: Path, episodes: int = 8, length: int = 100, depth: bool = False) -> None:
+    """A random hop dataset; with `depth`, also a 128x128 depth frame per step (as the depth corpus)."""
     rng = np.random.default_rng(0)
     vector = {"dtype": "float32", "shape": (STATE_DIM,), "names": None}
     features = {
@@ -70,15 +85,20 @@ def write_dataset(root: Path, episodes: int = 8, length: int = 100) -> None:
         "observation.pointcloud": {"dtype": "float32", "shape": (N_POINTS, 3), "names": None},
         "action": vector,
     }
+    if depth:
+        shape, names = (DEPTH_SIZE, DEPTH_SIZE, 1), ["height", "width", "channels"]
+        features["observation.image"] = {"dtype": "image", "shape": shape, "names": names}
     dataset = LeRobotDataset.create(repo_id=REPO_ID, fps=FPS, features=features, root=root, use_videos=False)
     for _ in range(episodes):
         joints = np.cumsum(rng.normal(scale=0.02, size=(length + 1, STATE_DIM)), axis=0).astype(np.float32)
         points = (rng.normal(scale=0.03, size=(N_POINTS, 3)) + np.array([0.6, 0.0, 0.1])).astype(np.float32)
         for t in range(length):
-            dataset.add_frame(
-                {"observation.state": joints[t], "observation.pointcloud": points, "action": joints[t + 1]}
-                | {"task": "bench"}
-            )
+            frame = {"observation.state": joints[t], "observation.pointcloud": points}
+            frame["action"] = joints[t + 1]
+            if depth:  # a smooth random surface, so PNG compresses it as it does a rendered scene
+                surface = rng.normal(size=(8, 8)).repeat(DEPTH_SIZE // 8, 0).repeat(DEPTH_SIZE // 8, 1)
+                frame["observation.image"] = depth_frame(np.clip(128 + 20 * surface, 0, 255).astype(np.uint8))
+            dataset.add_frame(frame | {"task": "bench"})
         dataset.save_episode()
     dataset.finalize()
 
@@ -86,6 +106,13 @@ def write_dataset(root: Path, episodes: int = 8, length: int = 100) -> None:
 def plain_pointnet(self: PointNetEncoder, points: torch.Tensor) -> torch.Tensor:
     """Today's PointNet forward."""
     return self.mlp(points).amax(dim=-2)
+
+
+def contiguous_depth_cnn(self: DepthEncoder, images: torch.Tensor) -> torch.Tensor:
+    """The depth CNN's forward in torch's default (contiguous NCHW) layout."""
+    lead = images.shape[:-3]
+    features = self.conv(self.downsample(images.flatten(0, -4))).mean(dim=(-2, -1))
+    return self.proj(features).unflatten(0, lead)
 
 
 def install_legacy_reader() -> None:
@@ -129,12 +156,20 @@ def train_worker(spec: dict) -> None:
 
     torch.set_num_threads(spec["threads"])
     CLOCK[0] = time.process_time if spec["clock"] == "cpu" else time.perf_counter
-    pointnet, reader, keep_memory, precision = TRAIN_PATHS[spec["path"]]
+    extra = []
+    if spec["path"] in DEPTH_PATHS:
+        reader, downsample, channels_last = DEPTH_PATHS[spec["path"]]
+        pointnet, keep_memory, precision = "new", True, "auto"
+        extra = ["--policy.object_observation=depth", f"--policy.depth_downsample={downsample}"]
+        if not channels_last:
+            DepthEncoder.forward = contiguous_depth_cnn
+    else:
+        pointnet, reader, keep_memory, precision = TRAIN_PATHS[spec["path"]]
     if pointnet == "plain":
         PointNetEncoder.forward = plain_pointnet
     if reader == "legacy":
         install_legacy_reader()
-    else:
+    elif reader == "windowed":
         fast_reader.install()
     if keep_memory:
         assert hop_train.keep_freed_memory()
@@ -164,6 +199,7 @@ def train_worker(spec: dict) -> None:
         "--log_freq=100000",
         "--wandb.enable=false",
         f"--output_dir={spec['output_dir']}",
+        *extra,
     ]
     lerobot_train.train()
     steps = np.diff(stamps)[spec["warmup"] :]
@@ -336,6 +372,7 @@ def main() -> None:
         "--clock", choices=("wall", "cpu"), default=None, help="default: cpu on CPU, else wall"
     )
     parser.add_argument("--json", type=Path, default=None, help="also write the results here")
+    parser.add_argument("--depth", action="store_true", help="only the depth prior's training paths")
     parser.add_argument("--train-worker", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.train_worker:
@@ -345,6 +382,8 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     paths = [next(iter(TRAIN_PATHS)), list(TRAIN_PATHS)[-1]] if args.quick else list(TRAIN_PATHS)
     steps, rounds, calls = (8, 1, 100) if args.quick else (15, 2, 300)
+    if args.depth:
+        return bench_depth(args, clock, steps, rounds)
 
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
@@ -371,12 +410,7 @@ def main() -> None:
 
     today, new = train["today"], train[paths[-1]]
     results = {
-        "machine": {
-            "device": args.device,
-            "torch_threads": args.threads,
-            "clock": clock,
-            "quick": args.quick,
-        },
+        "machine": machine(args, clock),
         "baseline_commit": BASELINE,
         "batch_size": args.batch_size,
         "train_samples_per_s": train,
@@ -403,10 +437,44 @@ def main() -> None:
     if eval_rate:
         rates = ", ".join(f"batch_size {n}: {rate:.1f} episodes/min" for n, rate in eval_rate.items())
         print(f"\nlerobot-eval hop_grasp_lift (600-step episodes): {rates}")
+    emit(results, args.json)
+
+
+def machine(args: argparse.Namespace, clock: str) -> dict:
+    return {"device": args.device, "torch_threads": args.threads, "clock": clock, "quick": args.quick}
+
+
+def emit(results: dict, path: Path | None) -> None:
+    """Print the results as one JSON line, and write them to `path` when given."""
     print(json.dumps(results))
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(results, indent=2))
+    if path:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(results, indent=2))
+
+
+def bench_depth(args: argparse.Namespace, clock: str, steps: int, rounds: int) -> None:
+    """Training samples/s of the depth prior's config, before the depth changes and with each one."""
+    with tempfile.TemporaryDirectory() as tmp_name:
+        root = Path(tmp_name) / "dataset"
+        write_dataset(root, depth=True)
+        spec = {
+            "root": str(root), "tmp": tmp_name, "device": args.device, "batch_size": args.batch_size,
+            "steps": steps, "warmup": 2, "threads": args.threads, "clock": clock,
+        }  # fmt: skip
+        with stage("depth train"):
+            train = bench_train(spec, list(DEPTH_PATHS), rounds)
+    before, now = train[next(iter(DEPTH_PATHS))], train[list(DEPTH_PATHS)[-1]]
+    results = {
+        "machine": machine(args, clock),
+        "batch_size": args.batch_size,
+        "depth_train_samples_per_s": train,
+        "depth_train_speedup": now / before,
+    }
+    setup = f"{args.device}, {args.threads} thread(s), {clock} clock, batch {args.batch_size}"
+    print(f"| depth prior training path ({setup}) | samples/s | × before |\n|---|---|---|")
+    for name, rate in train.items():
+        print(f"| {name} | {rate:.1f} | {rate / before:.2f} |")
+    emit(results, args.json)
 
 
 if __name__ == "__main__":
