@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -13,7 +15,7 @@ from lerobot_hop.experiment.__main__ import parse
 from lerobot_hop.experiment.config import DEPTH_ARMS, ExperimentConfig, TaskRuns
 from lerobot_hop.experiment.plan import build_plan
 from lerobot_hop.experiment.report import loss_curve
-from lerobot_hop.experiment.units import Unit, run_unit
+from lerobot_hop.experiment.units import Unit, claim, run_unit, run_units, start_unit
 
 # like lerobot-train: refuses an existing output directory, then writes its output
 WRITE = "import pathlib, sys; out = pathlib.Path(sys.argv[1]); out.mkdir(); (out / 'out').write_text('ok')"
@@ -53,6 +55,68 @@ def test_a_failed_unit_blocks_only_its_dependants(tmp_path):
     assert run_unit(dependant).status == "blocked"
     assert not dependant.workdir.exists()
     assert run_unit(independent).status == "ran"
+
+
+# like a training run: writes its start and end times (after a second) and its thread setting
+TIMED = (
+    "import os, pathlib, sys, time; out = pathlib.Path(sys.argv[1]); out.mkdir(); start = time.time();"
+    " time.sleep(1.0); (out / 'times').write_text(f'{start} {time.time()}');"
+    " (out / 'threads').write_text(os.environ.get('OMP_NUM_THREADS', ''))"
+)
+
+
+def timed(tmp_path: Path, name: str, needs: tuple[Unit, ...] = ()) -> Unit:
+    out = tmp_path / name
+    return Unit(name, [sys.executable, "-c", TIMED, str(out)], out, needs=needs)
+
+
+def interval(unit: Unit) -> tuple[float, float]:
+    start, end = map(float, (unit.workdir / "times").read_text().split())
+    return start, end
+
+
+def test_jobs_run_independent_units_side_by_side_and_each_after_its_inputs(tmp_path, monkeypatch):
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    monkeypatch.setattr("os.cpu_count", lambda: 4)
+    first, second = timed(tmp_path, "first"), timed(tmp_path, "second")
+    after_first = timed(tmp_path, "after_first", needs=(first,))
+    outcomes = run_units([first, after_first, second], jobs=2)
+    assert [o.status for o in outcomes] == ["ran", "ran", "ran"]
+    (a0, a1), (b0, b1), (c0, _) = interval(first), interval(second), interval(after_first)
+    assert a0 < b1 and b0 < a1  # first and second overlapped
+    assert c0 >= a1  # after_first waited for its input
+    assert (first.workdir / "threads").read_text() == "2"  # 4 cores / 2 jobs
+
+
+def test_a_unit_another_process_runs_is_waited_for_never_cleared(tmp_path):
+    unit = timed(tmp_path, "prior")
+    dependant = timed(tmp_path, "bc", needs=(unit,))
+    elsewhere = claim(unit)  # another process's lock (flock: separate open files conflict)
+    unit.workdir.mkdir()
+    (unit.workdir / "partial").write_text("")  # what the other process has written so far
+    assert start_unit(unit).status == "busy"
+    assert (unit.workdir / "partial").exists()
+
+    def other_process_finishes():
+        time.sleep(1.5)
+        unit.done.write_text("{}")
+        elsewhere.close()
+
+    thread = threading.Thread(target=other_process_finishes)
+    thread.start()
+    outcomes = run_units([unit, dependant])
+    thread.join()
+    assert [o.status for o in outcomes] == ["done", "ran"]
+    assert (unit.workdir / "partial").exists() and not (unit.workdir / "times").exists()
+
+
+def test_a_unit_whose_other_process_died_is_taken_over(tmp_path):
+    unit = timed(tmp_path, "prior")
+    elsewhere = claim(unit)
+    unit.workdir.mkdir()
+    elsewhere.close()  # that process was killed: its lock is gone, its leftovers stay
+    assert run_unit(unit).status == "ran"
+    assert (unit.workdir / "times").exists()
 
 
 def flag(command: list[str], name: str) -> str:

@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
             state = "done" if unit.done.exists() else "todo"
             print(f"[{state}] {unit.name}\n    {shlex.join(unit.command)}")
         return 0
-    outcomes = [] if cfg.report_only else run_units(units)
+    outcomes = [] if cfg.report_only else run_units(units, cfg.jobs)
     results = write_report(cfg, runs)
     failed = [o for o in outcomes if o.status in ("failed", "blocked")]
     console.rule("[bold]results")

@@ -114,10 +114,15 @@ class ExperimentConfig:
     diffusion: DiffusionArmConfig = field(default_factory=DiffusionArmConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
     tasks: list[TaskRuns] = field(default_factory=lambda: [TaskRuns()])
+    # units run at once (each as soon as its inputs are done; each unit's torch gets cores // jobs
+    # threads): 2 keeps both cores of this machine busy through the grid's independent runs
+    jobs: int = 1
     dry_run: bool = False  # print the plan (every command) and stop
     report_only: bool = False  # run nothing: report (and publish) the evaluations finished so far
 
     def __post_init__(self) -> None:
+        if self.jobs < 1:
+            raise ValueError(f"jobs must be >= 1, got {self.jobs}")
         if self.output_dir is None:
             self.output_dir = Path("outputs/experiment") / self.scale
         for runs in self.tasks:

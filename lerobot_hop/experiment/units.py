@@ -3,11 +3,13 @@
 A finished unit is never redone; an interrupted one is cleared and rerun (lerobot-train refuses an
 existing output directory) unless its command resumes by itself (hop-retarget reuses its chunks).
 A unit whose inputs are missing (an earlier unit failed) is skipped, so one failed run never stops
-the rest of an experiment. Each unit's output goes to its own log file beside its outputs.
+the rest of an experiment. Each unit's output goes to its own log file beside its outputs. A unit
+runs under a lock file, so parts of one grid started as separate processes never share a unit.
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import shlex
@@ -16,6 +18,7 @@ import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import IO
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -46,7 +49,7 @@ class Unit:
 @dataclass
 class Outcome:
     unit: Unit
-    status: str  # "done" (earlier), "ran", "failed", "blocked"
+    status: str  # "done" (earlier), "ran", "failed", "blocked", "busy" (another process runs it)
     seconds: float = 0.0
     detail: str = ""
 
@@ -62,49 +65,125 @@ def last_line(path: Path, limit: int = 4096) -> str:
     return lines[-1] if lines else ""
 
 
-def run_unit(unit: Unit, progress: Progress | None = None, task_id: int | None = None) -> Outcome:
+def claim(unit: Unit) -> IO | None:
+    """An exclusive lock on the unit for this process, or None while another process holds it."""
+    unit.workdir.parent.mkdir(parents=True, exist_ok=True)
+    handle = (unit.workdir.parent / f".{unit.workdir.name}.lock").open("w")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.close()
+        return None
+    return handle
+
+
+@dataclass
+class Running:
+    unit: Unit
+    process: subprocess.Popen
+    lock: IO
+    started: float = field(default_factory=time.perf_counter)
+
+
+def start_unit(unit: Unit, env: dict[str, str] | None = None) -> Outcome | Running:
+    """Start `unit` (an Outcome instead when it is done, blocked, or running in another process)."""
     if unit.done.exists():
         return Outcome(unit, "done")
     missing = [need.name for need in unit.needs if not need.done.exists()]
     if missing:
         return Outcome(unit, "blocked", detail=f"needs {', '.join(missing)}")
+    lock = claim(unit)
+    if lock is None:
+        return Outcome(unit, "busy", detail="running in another process")
+    if unit.done.exists():  # the other process finished it just before we took the lock
+        lock.close()
+        return Outcome(unit, "done")
     if unit.workdir.exists() and not unit.resumes:
         console.print(f"[yellow]clearing an interrupted run: {unit.workdir}[/]")
         shutil.rmtree(unit.workdir)
-    unit.workdir.parent.mkdir(parents=True, exist_ok=True)
     console.print(f"[bold]{unit.name}[/]\n[dim]$ {shlex.join(unit.command)}[/]")
-    started = time.perf_counter()
-    env = {**os.environ, **unit.env}
     with unit.log.open("w") as log:
         log.write(f"$ {shlex.join(unit.command)}\n")
         log.flush()
+        env = {**os.environ, **(env or {}), **unit.env}
         process = subprocess.Popen(unit.command, stdout=log, stderr=subprocess.STDOUT, env=env)
-        while process.poll() is None:
-            if progress is not None and task_id is not None:
-                progress.update(task_id, description=f"{unit.name}: {last_line(unit.log)[:80]}")
-            time.sleep(1.0)
-    seconds = time.perf_counter() - started
-    if process.returncode not in unit.ok_exit_codes or not unit.workdir.exists():
-        detail = f"exit status {process.returncode}; log: {unit.log}"
-        console.print(f"[red]✗ {unit.name}[/] ({detail})")
-        return Outcome(unit, "failed", seconds, detail)
-    record = {"command": unit.command, "seconds": seconds, "exit_code": process.returncode}
-    unit.done.write_text(json.dumps(record, indent=2))
-    console.print(f"[green]✓ {unit.name}[/] in {seconds:.0f} s")
-    return Outcome(unit, "ran", seconds)
+    return Running(unit, process, lock)
 
 
-def run_units(units: list[Unit]) -> list[Outcome]:
-    """Run every unit in order, with an overall progress bar; returns what happened to each."""
-    outcomes = []
+def finish_unit(running: Running) -> Outcome:
+    """The outcome of a unit whose process has exited; records success in `unit.done`."""
+    unit, seconds = running.unit, time.perf_counter() - running.started
+    try:
+        if running.process.returncode not in unit.ok_exit_codes or not unit.workdir.exists():
+            detail = f"exit status {running.process.returncode}; log: {unit.log}"
+            console.print(f"[red]✗ {unit.name}[/] ({detail})")
+            return Outcome(unit, "failed", seconds, detail)
+        record = {"command": unit.command, "seconds": seconds, "exit_code": running.process.returncode}
+        unit.done.write_text(json.dumps(record, indent=2))
+        console.print(f"[green]✓ {unit.name}[/] in {seconds:.0f} s")
+        return Outcome(unit, "ran", seconds)
+    finally:
+        running.lock.close()
+
+
+def run_unit(unit: Unit) -> Outcome:
+    """Run one unit to its end, in the foreground."""
+    started = start_unit(unit)
+    if isinstance(started, Outcome):
+        return started
+    started.process.wait()
+    return finish_unit(started)
+
+
+def run_units(units: list[Unit], jobs: int = 1) -> list[Outcome]:
+    """Run every unit, up to `jobs` at once, each as soon as its inputs are done; in plan order else.
+
+    With jobs > 1 each unit's torch gets cores // jobs threads (OMP_NUM_THREADS, unless set): on a
+    small CPU, two processes each using every core slow each other down many times over. A unit
+    another process is running (a part of the same grid started separately) is waited for, not
+    cleared, and taken over if that process dies. Returns what happened to each unit, in order.
+    """
+    env = {}
+    if jobs > 1 and "OMP_NUM_THREADS" not in os.environ:
+        threads = str(max(1, (os.cpu_count() or 1) // jobs))
+        env = {"OMP_NUM_THREADS": threads, "MKL_NUM_THREADS": threads}
+    outcomes: dict[Path, Outcome] = {}
+    pending, running, waiting_on = list(units), [], set()
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, console=console, transient=False) as progress:
         task_id = progress.add_task("experiment", total=len(units))
-        for unit in units:
-            outcome = run_unit(unit, progress, task_id)
+
+        def settle(outcome: Outcome) -> None:
             if outcome.status == "blocked":
-                console.print(f"[yellow]- {unit.name}[/] skipped: {outcome.detail}")
-            outcomes.append(outcome)
+                console.print(f"[yellow]- {outcome.unit.name}[/] skipped: {outcome.detail}")
+            outcomes[outcome.unit.workdir] = outcome
             progress.advance(task_id)
+
+        while pending or running:
+            for job in [job for job in running if job.process.poll() is not None]:
+                running.remove(job)
+                settle(finish_unit(job))
+            unresolved = {unit.workdir for unit in pending} | {job.unit.workdir for job in running}
+            for unit in list(pending):
+                inputs_to_come = any(n.workdir in unresolved and not n.done.exists() for n in unit.needs)
+                if inputs_to_come or (len(running) >= jobs and not unit.done.exists()):
+                    continue
+                started = start_unit(unit, env)
+                if isinstance(started, Running):
+                    running.append(started)
+                elif started.status == "busy":
+                    if unit.name not in waiting_on:
+                        console.print(f"[dim]waiting: {unit.name} runs in another process[/]")
+                        waiting_on.add(unit.name)
+                    continue
+                else:
+                    settle(started)
+                    unresolved.discard(unit.workdir)
+                pending.remove(unit)
+            if running:
+                lines = [f"{job.unit.name}: {last_line(job.unit.log)[:60]}" for job in running]
+                progress.update(task_id, description=" | ".join(lines))
+            if pending or running:
+                time.sleep(1.0)
         progress.update(task_id, description="experiment")
-    return outcomes
+    return [outcomes[unit.workdir] for unit in units]
