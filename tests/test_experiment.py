@@ -186,7 +186,7 @@ def test_loss_curve_reads_lerobot_train_logs(tmp_path):
 
 
 def test_depth_arms_train_and_evaluate_on_depth_units_of_their_own(tmp_path):
-    cfg = parse(["--scale=cpu", f"--output_dir={tmp_path}"])
+    cfg = parse(["--scale=cpu_full", f"--output_dir={tmp_path}"])
     units, runs = build_plan(cfg)
     by_name = {u.name: u for u in units}
     corpus, prior = by_name["corpus depth"], by_name["pretrain hop_depth"]
@@ -218,13 +218,21 @@ def test_depth_arms_train_and_evaluate_on_depth_units_of_their_own(tmp_path):
 
 
 def test_adding_the_depth_setting_only_adds_units(tmp_path):
-    full = parse(["--scale=cpu", f"--output_dir={tmp_path}"])
-    without = parse(["--scale=cpu", f"--output_dir={tmp_path}"])
+    full = parse(["--scale=cpu_full", f"--output_dir={tmp_path}"])
+    without = parse(["--scale=cpu_full", f"--output_dir={tmp_path}"])
     without.tasks = [t for t in without.tasks if not set(t.arms) & set(DEPTH_ARMS)]
     assert len(without.tasks) < len(full.tasks)
     before = {u.workdir: (u.name, u.command) for u in build_plan(without)[0]}
     after = {u.workdir: (u.name, u.command) for u in build_plan(full)[0]}
     assert all(after[w] == c for w, c in before.items())
+
+
+def test_cpu_full_shares_every_unit_of_cpu():
+    """The 4-hour `cpu` grid is part of `cpu_full`: the same folders with the same commands."""
+    core, full = (build_plan(parse([f"--scale={scale}"]))[0] for scale in ("cpu", "cpu_full"))
+    after = {u.workdir: (u.name, u.command) for u in full}
+    assert len(full) > len(core)
+    assert all(after.get(u.workdir) == (u.name, u.command) for u in core)
 
 
 @pytest.mark.slow
