@@ -65,12 +65,17 @@ def _png_bytes(table: pa.Table, key: str) -> list[bytes | None]:
 
 
 def image_tensor(table: pa.Table, key: str) -> Tensor:
-    """A whole image column (PNG bytes) decoded into one (num_rows, C, H, W) uint8 tensor."""
-    frames = []
-    for data in _png_bytes(table, key):
+    """A whole image column (PNG bytes) decoded into one (num_rows, C, H, W) uint8 tensor.
+
+    Frames are decoded straight into one preallocated array: peak memory is the tensor's size."""
+    frames = None
+    for row, data in enumerate(_png_bytes(table, key)):
         array = np.asarray(Image.open(io.BytesIO(data)))
-        frames.append(array[None] if array.ndim == 2 else array.transpose(2, 0, 1))
-    return torch.from_numpy(np.stack(frames))
+        chw = array[None] if array.ndim == 2 else array.transpose(2, 0, 1)
+        if frames is None:
+            frames = np.empty((len(table), *chw.shape), dtype=np.uint8)
+        frames[row] = chw
+    return torch.from_numpy(frames)
 
 
 def _image_reason(table: pa.Table, key: str) -> str | None:
