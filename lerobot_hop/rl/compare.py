@@ -3,17 +3,19 @@ DAPG on demonstrations), then the robustness of the finetuned policies: train ev
 evaluate, aggregate.
 
 python -m lerobot_hop.rl.compare --config lerobot_hop/rl/configs/cpu.yaml \\
-    --policy-path PRIOR/pretrained_model [--seeds 0 1 2] [--out outputs/rl_compare] \\
+    --policy-path PRIOR/pretrained_model [--seeds 0 1 2] [--jobs 2] [--out outputs/rl_compare] \\
     [--results results/cpu/rl.json] [--success-threshold 0.2] [--return-threshold R] \\
     [--robustness-episodes 8] [--arms hop scratch scratch_ema dapg --dapg-root CORPUS/dataset]
     [--dry-run] [-- extra flags for every run, e.g. --total_env_steps=30000]
 
-Each run is `python -m lerobot_hop.rl` in its own process under OUT/<arm>/seed<k>; a finished run
-(a `done` marker) is skipped and an interrupted one resumed, so rerunning the command continues.
-Then every final checkpoint is evaluated nominally, with a weight-equal force on the held object,
-and on the held-out objects (same episode seeds for every arm). RESULTS gets, per arm and seed, the
-eval curves (env steps, success, return), the env steps to reach each threshold (null: not
-reached), and the robustness numbers; beside it a plot of the curves and a markdown table.
+Every run is a cached unit (`lerobot_hop.experiment.units`): `python -m lerobot_hop.rl` in its own
+process under OUT/<arm>/seed<k>, then one `python -m lerobot_hop.rl.evaluate` of its last checkpoint
+per condition: nominal, a weight-equal force on the held object, the held-out objects (the same
+episode seeds for every arm), in OUT/<arm>/seed<k>/robustness/<condition>. Finished units are
+skipped and an interrupted run resumes from its last checkpoint, so rerunning the command continues;
+`--jobs` runs that many units side by side. RESULTS gets, per arm and seed, the eval curves (env
+steps, success, return), the env steps to reach each threshold (null: not reached), and the
+robustness numbers; beside it a plot of the curves and a markdown table.
 """
 
 from __future__ import annotations
@@ -21,17 +23,16 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import subprocess
+import shlex
 import sys
 from pathlib import Path
 
 import draccus
 import numpy as np
 
-from lerobot_hop.envs.configs import gym_id
+from lerobot_hop.experiment.units import Unit, run_units
 from lerobot_hop.rl.config import RLConfig
-from lerobot_hop.rl.train import RL_CONFIG, EnvStream, evaluate_policy, load_policy
-from lerobot_hop.rl.vec_env import make_vector_env
+from lerobot_hop.rl.evaluate import RESULT
 
 ARMS = {  # arm -> flags of `python -m lerobot_hop.rl` ("dapg" adds the demonstrations' flags)
     "hop": ["--init=prior"],
@@ -45,7 +46,6 @@ CONDITIONS = {  # robustness condition -> env overrides (paper §5.2)
     "disturbance": ["--env.disturbance=true"],
     "heldout": ["--env.object_set=heldout"],
 }
-DONE = "done"
 
 
 def train_command(args: argparse.Namespace, arm: str, seed: int, extra: list[str]) -> list[str]:
@@ -62,26 +62,28 @@ def train_command(args: argparse.Namespace, arm: str, seed: int, extra: list[str
     return command
 
 
-def evaluate_run(run_dir: Path, overrides: list[str], episodes: int) -> dict[str, float]:
-    """The run's last checkpoint, in its own action space, on its task with `overrides`."""
-    with draccus.config_type("json"):
-        cfg = draccus.parse(RLConfig, config_path=run_dir / RL_CONFIG, args=["--resume=true", *overrides])
-    envs = make_vector_env(gym_id(cfg.env.type), cfg.env.gym_kwargs, cfg.eval_envs)
-    try:
-        policy, preprocessor, postprocessor = load_policy(
-            cfg, str((run_dir / "checkpoints" / "last").resolve() / "pretrained_model")
-        )
-        ema_alpha = cfg.ema_alpha if cfg.action_space == "ema" else None
-        stream = EnvStream(envs, preprocessor, postprocessor, policy, ema_alpha)
-        return evaluate_policy(stream, policy, episodes, seed=2_000_000)
-    finally:
-        envs.close()
+def conditions(args: argparse.Namespace, extra: list[str]) -> dict[str, list[str]]:
+    """The robustness conditions that exist for the task (the cabinet has no object to push)."""
+    cfg = draccus.parse(RLConfig, config_path=args.config, args=[f"--policy_path={args.policy_path}", *extra])
+    return {name: flags for name, flags in CONDITIONS.items() if not flags or hasattr(cfg.env, "object_set")}
 
 
-def conditions(run_dir: Path) -> dict[str, list[str]]:
-    """The robustness conditions that exist for the run's task (the cabinet has no object to push)."""
-    env = json.loads((run_dir / RL_CONFIG).read_text())["env"]
-    return {name: flags for name, flags in CONDITIONS.items() if not flags or "object_set" in env}
+def plan(args: argparse.Namespace, extra: list[str]) -> dict[tuple[str, int], tuple[Unit, dict[str, Unit]]]:
+    """(arm, seed) -> its training unit and its evaluation unit per robustness condition."""
+    evaluations = conditions(args, extra)
+    units = {}
+    for arm in args.arms:
+        for seed in args.seeds:
+            run_dir = args.out / arm / f"seed{seed}"
+            train = Unit(f"ppo {arm} s{seed}", train_command(args, arm, seed, extra), run_dir, resumes=True)
+            evals = {}
+            for name, overrides in evaluations.items():
+                workdir = run_dir / "robustness" / name
+                command = [sys.executable, "-m", "lerobot_hop.rl.evaluate", str(run_dir), f"--out={workdir}"]
+                command += [f"--episodes={args.robustness_episodes}", "--", *overrides]
+                evals[name] = Unit(f"eval {arm} s{seed} {name}", command, workdir, needs=(train,))
+            units[arm, seed] = (train, evals)
+    return units
 
 
 def eval_curve(run_dir: Path) -> dict[str, list[float]]:
@@ -180,38 +182,37 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--success-threshold", type=float, default=0.2)
     parser.add_argument("--return-threshold", type=float, default=None)
     parser.add_argument("--robustness-episodes", type=int, default=8)
-    parser.add_argument("--dry-run", action="store_true", help="print the training commands only")
+    parser.add_argument(
+        "--jobs", type=int, default=1, help="units side by side (each gets cores / jobs threads)"
+    )
+    parser.add_argument("--dry-run", action="store_true", help="print the commands of the units to run")
     argv = sys.argv[1:] if argv is None else argv
     extra = argv[argv.index("--") + 1 :] if "--" in argv else []
     args = parser.parse_args(argv[: argv.index("--")] if "--" in argv else argv)
     if "dapg" in args.arms and not args.dapg_root:
         parser.error("the dapg arm needs --dapg-root")
 
-    runs: dict[str, dict[str, dict]] = {arm: {} for arm in args.arms}
-    for arm in args.arms:
-        for seed in args.seeds:
-            run_dir = args.out / arm / f"seed{seed}"
-            if (run_dir / DONE).exists():
-                continue
-            command = train_command(args, arm, seed, extra)
-            print(" ".join(command), flush=True)
-            if not args.dry_run:
-                subprocess.run(command, check=True)
-                (run_dir / DONE).touch()
+    units = plan(args, extra)
+    every_unit = [unit for train, evals in units.values() for unit in (train, *evals.values())]
     if args.dry_run:
+        for unit in every_unit:
+            if not unit.done.exists():
+                print(shlex.join(unit.command))
         return
-    for arm in args.arms:
-        for seed in args.seeds:
-            run_dir = args.out / arm / f"seed{seed}"
-            curve = eval_curve(run_dir)
-            run = {"curve": curve}
-            for key, threshold in (("success", args.success_threshold), ("return", args.return_threshold)):
-                run[f"steps_to_{key}"] = steps_to_threshold(curve["env_steps"], curve[key], threshold)
-            run["robustness"] = {
-                name: evaluate_run(run_dir, overrides, args.robustness_episodes)
-                for name, overrides in conditions(run_dir).items()
-            }
-            runs[arm][f"seed{seed}"] = run
+    outcomes = run_units(every_unit, args.jobs)
+    failed = [outcome.unit.name for outcome in outcomes if not outcome.unit.done.exists()]
+    if failed:
+        raise SystemExit(f"not finished (see their logs): {', '.join(failed)}; rerun to continue")
+    runs: dict[str, dict[str, dict]] = {arm: {} for arm in args.arms}
+    for (arm, seed), (train, evals) in units.items():
+        curve = eval_curve(train.workdir)
+        run = {"curve": curve}
+        for key, threshold in (("success", args.success_threshold), ("return", args.return_threshold)):
+            run[f"steps_to_{key}"] = steps_to_threshold(curve["env_steps"], curve[key], threshold)
+        run["robustness"] = {
+            name: json.loads((unit.workdir / RESULT).read_text()) for name, unit in evals.items()
+        }
+        runs[arm][f"seed{seed}"] = run
     summary = summarise(runs)
     args.results.parent.mkdir(parents=True, exist_ok=True)
     thresholds = {"success": args.success_threshold, "return": args.return_threshold}

@@ -334,7 +334,7 @@ class PPOTrainer:
 
     def train(self, progress: bool = True) -> None:
         cfg = self.cfg
-        logger = RunLogger(cfg.output_dir, cfg.tensorboard)
+        logger = RunLogger(cfg.output_dir, cfg.tensorboard, self.env_steps)
         bar = tqdm(total=cfg.total_env_steps, initial=self.env_steps, unit="step", disable=not progress)
         next_eval = self.env_steps + cfg.eval_freq if cfg.eval_freq else math.inf
         if self.env_steps == 0 and cfg.eval_freq:  # curves start at the initial policy
@@ -385,18 +385,24 @@ class PPOTrainer:
 
 
 class RunLogger:
-    """<output_dir>/<kind>.csv per kind of row, plus TensorBoard events when tensorboard is installed."""
+    """<output_dir>/<kind>.csv per kind of row, plus TensorBoard events when tensorboard is installed.
 
-    def __init__(self, output_dir: Path, tensorboard: bool):
+    A run starting at `env_steps` (0: afresh, else resumed from that checkpoint) first drops the rows
+    an interrupted run logged after it, so a rerun never duplicates a row."""
+
+    def __init__(self, output_dir: Path, tensorboard: bool, env_steps: int = 0):
         self.output_dir = output_dir
         self.files: dict[str, tuple[Any, csv.DictWriter]] = {}
+        for path in output_dir.glob("*.csv"):
+            keep_rows_up_to(path, env_steps)
         self.writer = None
         if tensorboard:
             try:
                 from torch.utils.tensorboard import SummaryWriter
             except ImportError:  # optional: the CSV files hold everything
                 SummaryWriter = None
-            self.writer = SummaryWriter(str(output_dir / "tensorboard")) if SummaryWriter else None
+            if SummaryWriter:
+                self.writer = SummaryWriter(str(output_dir / "tensorboard"), purge_step=env_steps or None)
 
     def log(self, kind: str, row: dict[str, float]) -> None:
         if kind not in self.files:
@@ -419,6 +425,19 @@ class RunLogger:
             handle.close()
         if self.writer is not None:
             self.writer.close()
+
+
+def keep_rows_up_to(path: Path, env_steps: int) -> None:
+    """Rewrite a log without its rows past `env_steps` (without any row for a fresh start, at 0)."""
+    with path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        fields = reader.fieldnames
+        rows = [row for row in reader if env_steps and int(row["env_steps"]) <= env_steps]
+    with path.open("w", newline="") as f:
+        if fields and rows:
+            writer = csv.DictWriter(f, fieldnames=fields)
+            writer.writeheader()
+            writer.writerows(rows)
 
 
 def demo_windows(cfg: RLConfig, policy: HOPPolicy) -> WindowedDataset:

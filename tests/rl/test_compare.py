@@ -39,7 +39,7 @@ def test_summary_averages_seeds_and_relates_steps_to_hops():
 def test_plan_trains_each_arm_and_seed_resumes_and_skips(tmp_path, capsys):
     (tmp_path / "scratch" / "seed1" / "checkpoints" / "last").mkdir(parents=True)
     (tmp_path / "scratch_ema" / "seed0").mkdir(parents=True)
-    (tmp_path / "scratch_ema" / "seed0" / "done").touch()
+    (tmp_path / "scratch_ema" / "seed0" / "unit_done.json").write_text("{}")
     main(
         [
             "--policy-path=P",
@@ -52,7 +52,8 @@ def test_plan_trains_each_arm_and_seed_resumes_and_skips(tmp_path, capsys):
             "--total_env_steps=9",
         ]
     )
-    commands = capsys.readouterr().out.splitlines()
+    lines = capsys.readouterr().out.splitlines()
+    commands = [line for line in lines if " -m lerobot_hop.rl " in line]
     assert len(commands) == 5  # 3 arms x 2 seeds, one already done
     assert all("--total_env_steps=9" in c for c in commands)  # the extra flags reach every run
     assert sum("--init=prior" in c for c in commands) == 2
@@ -60,6 +61,27 @@ def test_plan_trains_each_arm_and_seed_resumes_and_skips(tmp_path, capsys):
     resumed = [c for c in commands if "--resume=true" in c]
     assert len(resumed) == 1 and "scratch/seed1" in resumed[0]
     assert sum("--action_space=ema" in c for c in commands) == 1
+    # then every run's last checkpoint in each condition, the finished run's too (it has none yet)
+    evaluations = [line for line in lines if " -m lerobot_hop.rl.evaluate " in line]
+    assert len(evaluations) == 3 * 6 and len(lines) == 5 + 18
+    assert sum(line.endswith("-- --env.disturbance=true") for line in evaluations) == 6
+    assert sum(line.endswith("-- --env.object_set=heldout") for line in evaluations) == 6
+
+
+def test_the_cabinet_is_evaluated_nominally_only(tmp_path, capsys):
+    main(
+        [
+            "--policy-path=P",
+            f"--out={tmp_path}",
+            "--seeds",
+            "0",
+            "--dry-run",
+            "--",
+            "--env.type=hop_open_cabinet",
+        ]
+    )
+    evaluations = [line for line in capsys.readouterr().out.splitlines() if "rl.evaluate" in line]
+    assert len(evaluations) == 3 and all(line.endswith("--") for line in evaluations)
 
 
 def test_dapg_arm_needs_and_gets_its_demonstrations(tmp_path, capsys):
@@ -77,5 +99,6 @@ def test_dapg_arm_needs_and_gets_its_demonstrations(tmp_path, capsys):
             "--dry-run",
         ]
     )
-    (command,) = capsys.readouterr().out.splitlines()
+    command, *evaluations = capsys.readouterr().out.splitlines()
+    assert len(evaluations) == 3
     assert "--init=scratch" in command and "--dapg.dataset_root=D" in command

@@ -2,6 +2,7 @@
 command end to end (LeRobot checkpoints, logs, resume)."""
 
 import csv
+import json
 import math
 from pathlib import Path
 
@@ -24,6 +25,7 @@ from lerobot_hop.policies.hop.modeling_hop import HOPPolicy
 from lerobot_hop.policies.hop.processor_hop import make_hop_pre_post_processors
 from lerobot_hop.rl.agent import ObservationHistory
 from lerobot_hop.rl.config import DAPGConfig, PPOConfig, RLConfig
+from lerobot_hop.rl.evaluate import main as evaluate_main
 from lerobot_hop.rl.train import demo_windows, load_policy, run, scratch_config
 from lerobot_hop.rl.vec_env import PRIVILEGED, make_vector_env
 
@@ -125,6 +127,10 @@ def test_command_saves_lerobot_checkpoints_and_resumes(tmp_path):
         ppo=ppo,
     )
     first = run(RLConfig(total_env_steps=32, **common), progress=False)
+    for name in ("train.csv", "eval.csv"):  # rows an interrupted run logged after its last checkpoint
+        rows = _rows(tmp_path / name)
+        with (tmp_path / name).open("a", newline="") as f:
+            csv.DictWriter(f, fieldnames=list(rows[-1])).writerow({**rows[-1], "env_steps": "40"})
     resumed = run(RLConfig(total_env_steps=48, resume=True, **common), progress=False)
     assert resumed.grad_steps == first.grad_steps + 2
     assert [r["env_steps"] for r in _rows(tmp_path / "train.csv")] == ["16", "32", "48"]
@@ -147,6 +153,12 @@ def test_command_saves_lerobot_checkpoints_and_resumes(tmp_path):
     with torch.no_grad():
         mu, _ = resumed.agent.policy.action_mean_and_embedding(window)
     torch.testing.assert_close(action, postprocessor(mu))
+
+    # the checkpoint scored offline on the run's own evaluation episodes gives its last evaluation
+    evaluate_main([str(tmp_path), f"--out={tmp_path / 'scored'}", "--episodes=1", "--seed=1000000"])
+    scored = json.loads((tmp_path / "scored" / "eval.json").read_text())
+    assert scored["eval_episodes"] == 1
+    assert scored["eval_return"] == pytest.approx(float(_rows(tmp_path / "eval.csv")[-1]["eval_return"]))
 
 
 def test_scale_configs_parse_into_the_three_arms():

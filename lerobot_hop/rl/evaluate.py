@@ -1,0 +1,65 @@
+"""Score a PPO run's last checkpoint, in its own action space, on its task under env overrides.
+
+python -m lerobot_hop.rl.evaluate RUN_DIR --out DIR [--episodes 8] [--seed S] [-- --env.disturbance=true]
+
+Writes DIR/eval.json (success, return, episodes). The deterministic mean-action episodes are those of
+the run's periodic evaluation; EMA runs are scored through their smoothed action space, which
+`lerobot-eval` would not apply. `compare` runs one of these per run and robustness condition.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import draccus
+
+from lerobot_hop.envs.configs import gym_id
+from lerobot_hop.rl.config import RLConfig
+from lerobot_hop.rl.train import RL_CONFIG, EnvStream, evaluate_policy, load_policy
+from lerobot_hop.rl.vec_env import make_vector_env
+
+RESULT = "eval.json"
+
+
+def evaluate_run(run_dir: Path, overrides: list[str], episodes: int, seed: int) -> dict[str, float]:
+    """The run's last checkpoint on its task with `overrides` (flags of `python -m lerobot_hop.rl`)."""
+    with draccus.config_type("json"):
+        cfg = draccus.parse(RLConfig, config_path=run_dir / RL_CONFIG, args=["--resume=true", *overrides])
+    envs = make_vector_env(gym_id(cfg.env.type), cfg.env.gym_kwargs, cfg.eval_envs)
+    try:
+        policy, preprocessor, postprocessor = load_policy(
+            cfg, str((run_dir / "checkpoints" / "last").resolve() / "pretrained_model")
+        )
+        ema_alpha = cfg.ema_alpha if cfg.action_space == "ema" else None
+        stream = EnvStream(envs, preprocessor, postprocessor, policy, ema_alpha)
+        return evaluate_policy(stream, policy, episodes, seed=seed)
+    finally:
+        envs.close()
+
+
+def main(argv: list[str] | None = None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
+    overrides = argv[argv.index("--") + 1 :] if "--" in argv else []
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--episodes", type=int, default=8)
+    parser.add_argument(
+        "--seed", type=int, default=2_000_000, help="first episode's seed (apart from training's)"
+    )
+    args = parser.parse_args(argv[: argv.index("--")] if "--" in argv else argv)
+    if not (args.run_dir / "checkpoints" / "last").exists():
+        raise SystemExit(f"{args.run_dir}: no checkpoints/last to evaluate")
+    result = {"overrides": overrides, **evaluate_run(args.run_dir, overrides, args.episodes, args.seed)}
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / RESULT).write_text(json.dumps(result, indent=2))
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()
