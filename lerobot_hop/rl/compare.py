@@ -4,7 +4,7 @@ evaluate, aggregate.
 
 python -m lerobot_hop.rl.compare --config lerobot_hop/rl/configs/cpu.yaml \\
     --policy-path PRIOR/pretrained_model [--seeds 0 1 2] [--jobs 2] [--out outputs/rl_compare] \\
-    [--results results/cpu/rl.json] [--success-threshold 0.2] [--return-threshold R] \\
+    [--results results/cpu/rl.json] [--success-thresholds 0.2] [--return-thresholds R ...] \\
     [--robustness-episodes 8] [--arms hop scratch scratch_ema dapg --dapg-root CORPUS/dataset]
     [--dry-run] [-- extra flags for every run, e.g. --total_env_steps=30000]
 
@@ -96,64 +96,104 @@ def eval_curve(run_dir: Path) -> dict[str, list[float]]:
     }
 
 
-def steps_to_threshold(env_steps: list[int], values: list[float], threshold: float | None) -> int | None:
+def steps_to_threshold(env_steps: list[int], values: list[float], threshold: float) -> int | None:
     """The first evaluated env step count at which `values` reach `threshold` (None: never)."""
-    if threshold is None:
-        return None
     return next((steps for steps, value in zip(env_steps, values, strict=True) if value >= threshold), None)
 
 
+def threshold_label(key: str, threshold: float) -> str:
+    return f"{key} ≥ {threshold:g}"
+
+
 def summarise(runs: dict[str, dict[str, dict]]) -> list[dict]:
-    """Per arm: mean and std over seeds of the final success and return, the steps to each threshold
-    over the seeds that reached it, and the ratio of those steps to HOP's."""
+    """Per arm: mean and std over seeds of the initial and final evaluation; per threshold the mean
+    env steps to reach it over the seeds that did, how many did, and that mean's ratio to HOP's; per
+    robustness condition the mean success and return."""
     rows = []
     for arm, seeds in runs.items():
         row: dict = {"arm": arm, "seeds": len(seeds)}
-        for key in ("success", "return"):
-            finals = [run["curve"][key][-1] for run in seeds.values()]
-            row[f"final_{key}"] = (float(np.mean(finals)), float(np.std(finals)))
-            reached = [run[f"steps_to_{key}"] for run in seeds.values() if run[f"steps_to_{key}"] is not None]
-            row[f"steps_to_{key}"] = float(np.mean(reached)) if reached else None
-            row[f"reached_{key}"] = len(reached)
+        for when, index in (("initial", 0), ("final", -1)):
+            for key in ("success", "return"):
+                values = [run["curve"][key][index] for run in seeds.values()]
+                row[f"{when}_{key}"] = (float(np.mean(values)), float(np.std(values)))
+        row["steps_to"] = {}
+        for label in next(iter(seeds.values()))["steps_to"]:
+            reached = [run["steps_to"][label] for run in seeds.values() if run["steps_to"][label] is not None]
+            mean = float(np.mean(reached)) if reached else None
+            row["steps_to"][label] = {"mean": mean, "reached": len(reached), "ratio_to_hop": None}
+        row["robustness"] = {}
         for condition in CONDITIONS:
-            values = [
-                run["robustness"][condition]["eval_success"]
-                for run in seeds.values()
-                if condition in run["robustness"]
+            results = [
+                run["robustness"][condition] for run in seeds.values() if condition in run["robustness"]
             ]
-            row[f"{condition}_success"] = float(np.mean(values)) if values else None
+            if results:
+                row["robustness"][condition] = {
+                    key: float(np.mean([result[f"eval_{key}"] for result in results]))
+                    for key in ("success", "return")
+                }
         rows.append(row)
     hop = next((row for row in rows if row["arm"] == "hop"), None)
     for row in rows:
-        for key in ("success", "return"):
-            ours, base = row[f"steps_to_{key}"], hop and hop[f"steps_to_{key}"]
-            row[f"steps_ratio_{key}"] = ours / base if ours and base else None
+        for label, entry in row["steps_to"].items():
+            base = hop["steps_to"][label]["mean"] if hop else None
+            entry["ratio_to_hop"] = entry["mean"] / base if entry["mean"] and base else None
     return rows
 
 
-def markdown_table(rows: list[dict]) -> str:
-    def fmt(value) -> str:
-        if value is None:
-            return "not reached"
-        if isinstance(value, tuple):
-            return f"{value[0]:.2f} ± {value[1]:.2f}"
-        return f"{value:.3g}" if isinstance(value, float) else str(value)
+def markdown_tables(rows: list[dict]) -> str:
+    """Three tables: learning (initial and final evaluation), env steps to each threshold (mean over
+    the seeds that reached it, their count, the ratio to HOP's), robustness of the final policies."""
 
-    keys = [key for key in rows[0] if key != "arm"]
-    lines = ["| arm | " + " | ".join(keys) + " |", "|---" * (len(keys) + 1) + "|"]
-    lines += ["| " + " | ".join([row["arm"], *(fmt(row[key]) for key in keys)]) + " |" for row in rows]
-    return "\n".join(lines) + "\n"
+    def pm(value: tuple[float, float]) -> str:
+        return f"{value[0]:.3g} ± {value[1]:.2g}"
+
+    def table(header: list[str], body: list[list[str]]) -> list[str]:
+        lines = ["| " + " | ".join(header) + " |", "|---" * len(header) + "|"]
+        return lines + ["| " + " | ".join(cells) + " |" for cells in body] + [""]
+
+    keys = ("initial_success", "final_success", "initial_return", "final_return")
+    lines = table(
+        ["arm", "seeds", *keys], [[r["arm"], str(r["seeds"]), *(pm(r[k]) for k in keys)] for r in rows]
+    )
+    labels = list(rows[0]["steps_to"])
+
+    def steps(entry: dict, seeds: int) -> str:
+        if entry["mean"] is None:
+            return f"not reached (0/{seeds})"
+        ratio = f", {entry['ratio_to_hop']:.2g}× HOP's" if entry["ratio_to_hop"] else ""
+        return f"{entry['mean']:.0f} ({entry['reached']}/{seeds}{ratio})"
+
+    lines += table(
+        ["arm", *labels], [[r["arm"], *(steps(r["steps_to"][k], r["seeds"]) for k in labels)] for r in rows]
+    )
+    conditions = [c for c in CONDITIONS if c in rows[0]["robustness"]]
+    body = [
+        [
+            r["arm"],
+            *(
+                f"{r['robustness'][c]['success']:.2f} / {r['robustness'][c]['return']:.0f}"
+                for c in conditions
+            ),
+        ]
+        for r in rows
+    ]
+    lines += table(["arm (success / return)", *conditions], body)
+    return "\n".join(lines)
 
 
 def plot(runs: dict[str, dict[str, dict]], path: Path) -> None:
+    """Evaluation success and return vs env steps (mean ± std over seeds), and the final policies'
+    return in each robustness condition."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
-    for arm, seeds in runs.items():
-        for ax, key in zip(axes, ("success", "return"), strict=True):
+    fig, axes = plt.subplots(1, 3, figsize=(15, 3.6))
+    conditions = [c for c in CONDITIONS if c in next(iter(next(iter(runs.values())).values()))["robustness"]]
+    width = 0.8 / len(runs)
+    for i, (arm, seeds) in enumerate(runs.items()):
+        for ax, key in zip(axes, ("success", "return"), strict=False):
             length = min(len(run["curve"][key]) for run in seeds.values())
             steps = next(iter(seeds.values()))["curve"]["env_steps"][:length]
             values = np.array([run["curve"][key][:length] for run in seeds.values()])
@@ -161,6 +201,12 @@ def plot(runs: dict[str, dict[str, dict]], path: Path) -> None:
             ax.plot(steps, mean, label=arm)
             ax.fill_between(steps, mean - std, mean + std, alpha=0.2)
             ax.set(xlabel="env steps", ylabel=f"eval {key}")
+        returns = np.array(
+            [[run["robustness"][c]["eval_return"] for c in conditions] for run in seeds.values()]
+        )
+        x = np.arange(len(conditions)) + (i - (len(runs) - 1) / 2) * width
+        axes[2].bar(x, returns.mean(0), width, yerr=returns.std(0), label=arm)
+    axes[2].set(xticks=range(len(conditions)), xticklabels=conditions, ylabel="final policy's return")
     axes[0].legend()
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -179,8 +225,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--out", type=Path, default=Path("outputs/rl_compare"))
     parser.add_argument("--results", type=Path, default=Path("results/cpu/rl.json"))
-    parser.add_argument("--success-threshold", type=float, default=0.2)
-    parser.add_argument("--return-threshold", type=float, default=None)
+    parser.add_argument("--success-thresholds", nargs="*", type=float, default=[0.2])
+    parser.add_argument("--return-thresholds", nargs="*", type=float, default=[])
     parser.add_argument("--robustness-episodes", type=int, default=8)
     parser.add_argument(
         "--jobs", type=int, default=1, help="units side by side (each gets cores / jobs threads)"
@@ -206,22 +252,24 @@ def main(argv: list[str] | None = None) -> None:
     runs: dict[str, dict[str, dict]] = {arm: {} for arm in args.arms}
     for (arm, seed), (train, evals) in units.items():
         curve = eval_curve(train.workdir)
-        run = {"curve": curve}
-        for key, threshold in (("success", args.success_threshold), ("return", args.return_threshold)):
-            run[f"steps_to_{key}"] = steps_to_threshold(curve["env_steps"], curve[key], threshold)
+        run = {"curve": curve, "steps_to": {}}
+        for key, thresholds in (("success", args.success_thresholds), ("return", args.return_thresholds)):
+            for threshold in thresholds:
+                steps = steps_to_threshold(curve["env_steps"], curve[key], threshold)
+                run["steps_to"][threshold_label(key, threshold)] = steps
         run["robustness"] = {
             name: json.loads((unit.workdir / RESULT).read_text()) for name, unit in evals.items()
         }
         runs[arm][f"seed{seed}"] = run
     summary = summarise(runs)
     args.results.parent.mkdir(parents=True, exist_ok=True)
-    thresholds = {"success": args.success_threshold, "return": args.return_threshold}
+    thresholds = {"success": args.success_thresholds, "return": args.return_thresholds}
     args.results.write_text(
         json.dumps({"thresholds": thresholds, "runs": runs, "summary": summary}, indent=2)
     )
-    args.results.with_suffix(".md").write_text(markdown_table(summary))
+    args.results.with_suffix(".md").write_text(markdown_tables(summary))
     plot(runs, args.results.with_suffix(".png"))
-    print(markdown_table(summary))
+    print(markdown_tables(summary))
 
 
 if __name__ == "__main__":

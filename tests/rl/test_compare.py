@@ -2,7 +2,7 @@
 
 import pytest
 
-from lerobot_hop.rl.compare import main, markdown_table, steps_to_threshold, summarise
+from lerobot_hop.rl.compare import main, markdown_tables, plot, steps_to_threshold, summarise
 
 
 def test_steps_to_threshold_is_the_first_evaluation_reaching_it():
@@ -10,30 +10,38 @@ def test_steps_to_threshold_is_the_first_evaluation_reaching_it():
     assert steps_to_threshold(steps, success, 0.2) == 20
     assert steps_to_threshold(steps, success, 0.3) == 20
     assert steps_to_threshold(steps, success, 0.5) is None
-    assert steps_to_threshold(steps, success, None) is None
 
 
 def _run(success: list[float], steps_to: int | None, robust: float) -> dict:
     curve = {"env_steps": [10, 20, 30], "success": success, "return": [-3.0, -2.0, -1.0]}
-    robustness = {name: {"eval_success": robust} for name in ("nominal", "disturbance", "heldout")}
-    return {"curve": curve, "steps_to_success": steps_to, "steps_to_return": None, "robustness": robustness}
+    robustness = {
+        name: {"eval_success": robust, "eval_return": -robust}
+        for name in ("nominal", "disturbance", "heldout")
+    }
+    return {
+        "curve": curve,
+        "steps_to": {"success ≥ 0.5": steps_to, "return ≥ 9": None},
+        "robustness": robustness,
+    }
 
 
-def test_summary_averages_seeds_and_relates_steps_to_hops():
+def test_summary_averages_seeds_and_relates_steps_to_hops(tmp_path):
     runs = {
         "hop": {"seed0": _run([0.0, 0.5, 1.0], 20, 0.5), "seed1": _run([0.5, 0.5, 0.5], 10, 0.25)},
         "scratch": {"seed0": _run([0.0, 0.0, 0.5], 30, 0.0), "seed1": _run([0.0, 0.0, 0.0], None, 0.0)},
     }
     hop, scratch = summarise(runs)
-    assert hop["final_success"] == (0.75, 0.25)
-    assert hop["steps_to_success"] == 15 and hop["reached_success"] == 2
-    assert scratch["steps_to_success"] == 30 and scratch["reached_success"] == 1
-    assert scratch["steps_ratio_success"] == 2.0 and hop["steps_ratio_success"] == 1.0
-    assert hop["steps_to_return"] is None and scratch["steps_ratio_return"] is None
-    assert hop["disturbance_success"] == 0.375
-    table = markdown_table([hop, scratch])
-    assert table.splitlines()[2].startswith("| hop | 2 | 0.75 ± 0.25 |")
-    assert "not reached" in table
+    assert hop["final_success"] == (0.75, 0.25) and hop["initial_success"] == (0.25, 0.25)
+    assert hop["steps_to"]["success ≥ 0.5"] == {"mean": 15, "reached": 2, "ratio_to_hop": 1.0}
+    assert scratch["steps_to"]["success ≥ 0.5"] == {"mean": 30, "reached": 1, "ratio_to_hop": 2.0}
+    assert scratch["steps_to"]["return ≥ 9"] == {"mean": None, "reached": 0, "ratio_to_hop": None}
+    assert hop["robustness"]["disturbance"] == {"success": 0.375, "return": -0.375}
+    tables = markdown_tables([hop, scratch])
+    assert "| hop | 2 | 0.25 ± 0.25 | 0.75 ± 0.25 |" in tables
+    assert "| scratch | 30 (1/2, 2× HOP's) | not reached (0/2) |" in tables
+    assert "| hop | 0.38 / -0 | 0.38 / -0 | 0.38 / -0 |" in tables
+    plot(runs, tmp_path / "rl.png")
+    assert (tmp_path / "rl.png").stat().st_size > 0
 
 
 def test_plan_trains_each_arm_and_seed_resumes_and_skips(tmp_path, capsys):
