@@ -32,7 +32,7 @@ import numpy as np
 
 from lerobot_hop.experiment.units import Unit, run_units
 from lerobot_hop.rl.config import RLConfig
-from lerobot_hop.rl.evaluate import RESULT
+from lerobot_hop.rl.evaluate import RESULT, split_overrides
 
 ARMS = {  # arm -> flags of `python -m lerobot_hop.rl` ("dapg" adds the demonstrations' flags)
     "hop": ["--init=prior"],
@@ -190,10 +190,11 @@ def plot(runs: dict[str, dict[str, dict]], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(15, 3.6))
-    conditions = [c for c in CONDITIONS if c in next(iter(next(iter(runs.values())).values()))["robustness"]]
+    first_run = next(iter(next(iter(runs.values())).values()))
+    conditions = [c for c in CONDITIONS if c in first_run["robustness"]]
     width = 0.8 / len(runs)
     for i, (arm, seeds) in enumerate(runs.items()):
-        for ax, key in zip(axes, ("success", "return"), strict=False):
+        for ax, key in zip(axes[:2], ("success", "return"), strict=True):
             length = min(len(run["curve"][key]) for run in seeds.values())
             steps = next(iter(seeds.values()))["curve"]["env_steps"][:length]
             values = np.array([run["curve"][key][:length] for run in seeds.values()])
@@ -232,9 +233,8 @@ def main(argv: list[str] | None = None) -> None:
         "--jobs", type=int, default=1, help="units side by side (each gets cores / jobs threads)"
     )
     parser.add_argument("--dry-run", action="store_true", help="print the commands of the units to run")
-    argv = sys.argv[1:] if argv is None else argv
-    extra = argv[argv.index("--") + 1 :] if "--" in argv else []
-    args = parser.parse_args(argv[: argv.index("--")] if "--" in argv else argv)
+    own, extra = split_overrides(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(own)
     if "dapg" in args.arms and not args.dapg_root:
         parser.error("the dapg arm needs --dapg-root")
 

@@ -24,6 +24,14 @@ from lerobot_hop.rl.vec_env import make_vector_env
 RESULT = "eval.json"
 
 
+def split_overrides(argv: list[str]) -> tuple[list[str], list[str]]:
+    """`[own flags] -- [flags passed on to python -m lerobot_hop.rl]` split at the first `--`."""
+    if "--" not in argv:
+        return argv, []
+    cut = argv.index("--")
+    return argv[:cut], argv[cut + 1 :]
+
+
 def evaluate_run(run_dir: Path, overrides: list[str], episodes: int, seed: int) -> dict[str, float]:
     """The run's last checkpoint on its task with `overrides` (flags of `python -m lerobot_hop.rl`)."""
     with draccus.config_type("json"):
@@ -41,8 +49,7 @@ def evaluate_run(run_dir: Path, overrides: list[str], episodes: int, seed: int) 
 
 
 def main(argv: list[str] | None = None) -> None:
-    argv = sys.argv[1:] if argv is None else argv
-    overrides = argv[argv.index("--") + 1 :] if "--" in argv else []
+    own, overrides = split_overrides(sys.argv[1:] if argv is None else argv)
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -52,7 +59,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--seed", type=int, default=2_000_000, help="first episode's seed (apart from training's)"
     )
-    args = parser.parse_args(argv[: argv.index("--")] if "--" in argv else argv)
+    args = parser.parse_args(own)
     if not (args.run_dir / "checkpoints" / "last").exists():
         raise SystemExit(f"{args.run_dir}: no checkpoints/last to evaluate")
     result = {"overrides": overrides, **evaluate_run(args.run_dir, overrides, args.episodes, args.seed)}
