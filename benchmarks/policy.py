@@ -1,37 +1,31 @@
-"""HOP speed: training inside lerobot-train, closed-loop select_action, the data path, batched eval.
+"""HOP speed: the training path on each LeRobot, the data path, closed-loop select_action, batched eval.
 
-Every figure comes with today's path (commit 34bb1a3, before issue 11) measured in the same run:
-
-- train: samples/s of whole lerobot-train steps (data + preprocessor + update_policy, timed between
-  update_policy calls) for the default hop config on a 16-step dataset on disk, each path in a fresh
-  process, interleaved. Today's path is `python -m lerobot_hop.policies.hop.train` as it was: LeRobot's
-  per-item reader with the column-cached `DatasetReader._query_hf_dataset`, the PointNet as
-  `mlp(points).amax(-2)`, fp32, glibc's default malloc. The intermediate rows add one change each,
-  ending at today's `python -m lerobot_hop.policies.hop.train` defaults (bf16 training where the
-  device has bf16 units).
+- train: samples/s of the project's training path, `python -m lerobot_hop.policies.hop.train` (LeRobot's
+  own lerobot-train), for the default hop config on a 16-step dataset on disk: one row per LeRobot
+  venv (`--venvs`; by default `.venv` and `.venv-lerobot-0.6` where they exist), and one for the first
+  venv's LeRobot with docs/upstream/training_dataset_hook.patch applied to a temporary copy of it (the
+  hook that lets HOPConfig serve batches from `fast_reader.WindowedDataset`). Fresh processes, rounds
+  interleaved; samples/s = batch / (data_s + prep_s + updt_s) as lerobot-train logs them (the median
+  over its log windows after the first), so it is wall time: run it on an idle machine.
 - loader: windows/s of the training data path alone (DataLoader over the dataset as lerobot-train
-  builds it, with LeRobot's EpisodeAwareSampler), today's reader vs `fast_reader.WindowedDataset`.
-- select_action: ms per call at batch 1 with a full history; today's re-encodes the padded 16-step
-  window every call, now each step's tokens are kept. bf16 (autocast, not the default: it changes
-  actions) is shown beside it.
+  builds it, with LeRobot's EpisodeAwareSampler), LeRobot's reader vs WindowedDataset.
+- select_action: ms per call at batch 1 with a full history; the path before the incremental
+  select_action (re-encode the left-padded 16-step window every call) beside today's, bf16 beside it.
 - eval: 600-step episodes/min of `lerobot-eval --env.type=hop_grasp_lift --eval.batch_size=N`
-  (N = 1 and 2; lerobot-eval renders its first 10 episodes to video, included). Not in `--quick`.
-- `--depth`: instead, training samples/s of the depth prior's config (`object_observation=depth`,
-  a 128x128 8-bit PNG depth frame per step) before the depth changes (LeRobot's reader, which the
-  column reader left image datasets to; the CNN at full resolution, contiguous layout) and with each
-  change added.
+  (N = 1 and 2; lerobot-eval films its first 10 episodes, included). Not in `--quick`.
+- `--depth`: the train rows for the depth prior's config (`object_observation=depth`, a 128x128 8-bit
+  PNG depth frame per step).
 
-    .venv/bin/python benchmarks/policy.py --quick --json outputs/bench_policy.json   # < 2 min
-    .venv/bin/python benchmarks/policy.py --depth --json outputs/bench_policy_depth.json
-    .venv/bin/python benchmarks/policy.py --device cuda
-
-On a shared machine run torch on one thread (the default) with the process CPU clock (the default on
-CPU): ratios of paths measured side by side are what carries over.
+    .venv/bin/python benchmarks/policy.py --quick --json outputs/bench_policy.json
+    .venv/bin/python benchmarks/policy.py --depth --quick
+    .venv/bin/python benchmarks/policy.py --device cuda --venvs .venv
 """
 
 import argparse
 import json
 import os
+import re
+import shutil
 import statistics
 import subprocess
 import sys
@@ -51,28 +45,14 @@ from lerobot.policies.factory import make_pre_post_processors
 from lerobot_hop.datasets.export import depth_frame
 from lerobot_hop.policies.hop import fast_reader
 from lerobot_hop.policies.hop.configuration_hop import HOPConfig
-from lerobot_hop.policies.hop.modeling_hop import DepthEncoder, HOPPolicy, PointNetEncoder
+from lerobot_hop.policies.hop.modeling_hop import HOPPolicy, PointNetEncoder
 
 STATE_DIM, N_POINTS, FPS = 23, 100, 20
 REPO_ID = "bench/hop"
-BASELINE = "34bb1a3"
-# Cumulative changes from today's training path to the new one:
-# name: (PointNet forward, window reader, glibc keeps freed memory, --policy.train_precision)
-TRAIN_PATHS = {
-    "today": ("plain", "legacy", False, "fp32"),
-    "+ PointNet pools before its last bias/ELU": ("new", "legacy", False, "fp32"),
-    "+ batched WindowedDataset": ("new", "windowed", False, "fp32"),
-    "+ glibc keeps freed memory": ("new", "windowed", True, "fp32"),
-    "new: + bf16 training autocast": ("new", "windowed", True, "auto"),
-}
-# The depth prior's training path: name: (window reader, --policy.depth_downsample, channels-last CNN)
-DEPTH_PATHS = {
-    "depth before: LeRobot's PNG reader, full-resolution CNN": ("lerobot", 1, False),
-    "+ decoded uint8 image cache (WindowedDataset)": ("windowed", 1, False),
-    "+ channels-last convolutions": ("windowed", 1, True),
-    "depth now: + 2x area downsampling": ("windowed", 2, True),
-}
 DEPTH_SIZE = 128
+ROOT = Path(__file__).resolve().parents[1]
+HOOK_PATCH = ROOT / "docs" / "upstream" / "training_dataset_hook.patch"
+DEFAULT_VENVS = (ROOT / ".venv", ROOT / ".venv-lerobot-0.6")
 CLOCK = [time.perf_counter]
 
 
@@ -104,32 +84,8 @@ def write_dataset(root: Path, episodes: int = 8, length: int = 100, depth: bool 
 
 
 def plain_pointnet(self: PointNetEncoder, points: torch.Tensor) -> torch.Tensor:
-    """Today's PointNet forward."""
+    """The PointNet forward before it pooled ahead of its last bias/ELU (equal outputs)."""
     return self.mlp(points).amax(dim=-2)
-
-
-def contiguous_depth_cnn(self: DepthEncoder, images: torch.Tensor) -> torch.Tensor:
-    """The depth CNN's forward in torch's default (contiguous NCHW) layout."""
-    lead = images.shape[:-3]
-    features = self.conv(self.downsample(images.flatten(0, -4))).mean(dim=(-2, -1))
-    return self.proj(features).unflatten(0, lead)
-
-
-def install_legacy_reader() -> None:
-    """Today's reader: LeRobot's per-item path, its window queries served from column tensors."""
-    from lerobot.datasets.dataset_reader import DatasetReader
-
-    def query(self: DatasetReader, query_indices: dict[str, list[int]]) -> dict:
-        if getattr(self, "_bench_columns", None) is None:
-            table = self.hf_dataset.data
-            self._bench_columns = {key: fast_reader.column_tensor(table, key) for key in self.delta_indices}
-        rows = self._absolute_to_relative_idx
-        return {
-            key: self._bench_columns[key][idx if rows is None else [rows[i] for i in idx]]
-            for key, idx in query_indices.items()
-        }
-
-    DatasetReader._query_hf_dataset = query
 
 
 @contextmanager
@@ -148,86 +104,67 @@ def percentiles_ms(samples: list[float]) -> dict[str, float]:
 
 
 # ---------------------------------------------------------------------------------------------- train
-def train_worker(spec: dict) -> None:
-    """Run lerobot-train in this process with one path's changes; print the step times as JSON."""
-    from lerobot.scripts import lerobot_train
-
-    from lerobot_hop.policies.hop import train as hop_train
-
-    torch.set_num_threads(spec["threads"])
-    CLOCK[0] = time.process_time if spec["clock"] == "cpu" else time.perf_counter
-    extra = []
-    if spec["path"] in DEPTH_PATHS:
-        reader, downsample, channels_last = DEPTH_PATHS[spec["path"]]
-        pointnet, keep_memory, precision = "new", True, "auto"
-        extra = ["--policy.object_observation=depth", f"--policy.depth_downsample={downsample}"]
-        if not channels_last:
-            DepthEncoder.forward = contiguous_depth_cnn
-    else:
-        pointnet, reader, keep_memory, precision = TRAIN_PATHS[spec["path"]]
-    if pointnet == "plain":
-        PointNetEncoder.forward = plain_pointnet
-    if reader == "legacy":
-        install_legacy_reader()
-    elif reader == "windowed":
-        fast_reader.install()
-    if keep_memory:
-        assert hop_train.keep_freed_memory()
-    stamps: list[float] = []
-    update_policy = lerobot_train.update_policy
-
-    def timed_update(*args, **kwargs):
-        if spec["device"] == "cuda":
-            torch.cuda.synchronize()
-        stamps.append(CLOCK[0]())
-        return update_policy(*args, **kwargs)
-
-    lerobot_train.update_policy = timed_update
-    sys.argv = [
-        "lerobot-train",
-        "--policy.type=hop",
-        f"--dataset.repo_id={REPO_ID}",
-        f"--dataset.root={spec['root']}",
-        f"--policy.device={spec['device']}",
-        f"--policy.train_precision={precision}",
-        "--policy.push_to_hub=false",
-        f"--batch_size={spec['batch_size']}",
-        f"--steps={spec['steps'] + 1}",
-        "--save_checkpoint=false",
-        "--num_workers=0",
-        "--env_eval_freq=0",
-        "--log_freq=100000",
-        "--wandb.enable=false",
-        f"--output_dir={spec['output_dir']}",
-        *extra,
-    ]
-    lerobot_train.train()
-    steps = np.diff(stamps)[spec["warmup"] :]
-    print("BENCH_RESULT " + json.dumps({"step_s": steps.tolist()}))
+def lerobot_version(python: Path, pythonpath: str | None = None) -> str:
+    env = {**os.environ, **({"PYTHONPATH": pythonpath} if pythonpath else {})}
+    command = [str(python), "-c", "import lerobot; print(lerobot.__version__)"]
+    return subprocess.run(command, capture_output=True, text=True, env=env, check=True).stdout.strip()
 
 
-def run_train_path(name: str, spec: dict) -> list[float]:
-    spec = {**spec, "path": name, "output_dir": str(Path(spec["tmp"]) / f"out_{time.monotonic_ns()}")}
-    env = {**os.environ, "OMP_NUM_THREADS": str(spec["threads"])}
-    result = subprocess.run(
-        [sys.executable, __file__, "--train-worker", json.dumps(spec)],
-        capture_output=True,
-        text=True,
-        env=env,
-    )
-    lines = [line for line in result.stdout.splitlines() if line.startswith("BENCH_RESULT ")]
-    if result.returncode != 0 or not lines:
-        raise RuntimeError(f"train path {name!r} failed:\n{result.stderr[-4000:]}")
-    return json.loads(lines[-1].removeprefix("BENCH_RESULT "))["step_s"]
+def hooked_lerobot(venv: Path, tmp: Path) -> Path:
+    """A copy of `venv`'s LeRobot with the proposed training-dataset hook applied; returns its src dir."""
+    python = venv / "bin" / "python"
+    command = [str(python), "-c", "import lerobot, os; print(os.path.dirname(lerobot.__file__))"]
+    package = Path(subprocess.run(command, capture_output=True, text=True, check=True).stdout.strip())
+    src = tmp / "hooked" / "src"
+    shutil.copytree(package, src / "lerobot", ignore=shutil.ignore_patterns("__pycache__"))
+    subprocess.run(["patch", "-p1", "-s", "-i", str(HOOK_PATCH)], cwd=src.parent, check=True)
+    return src
 
 
-def bench_train(spec: dict, paths: list[str], rounds: int) -> dict[str, float]:
-    """samples/s per path: median step time over interleaved rounds of fresh processes."""
-    steps: dict[str, list[float]] = {name: [] for name in paths}
+def train_samples_per_s(python: Path, spec: dict, pythonpath: str | None) -> list[float]:
+    """Samples/s of each lerobot-train log window after the first, for one fresh training process."""
+    output_dir = Path(spec["tmp"]) / f"out_{time.monotonic_ns()}"
+    command = [
+        str(python), "-m", "lerobot_hop.policies.hop.train",
+        "--policy.type=hop", f"--dataset.repo_id={REPO_ID}", f"--dataset.root={spec['root']}",
+        f"--policy.device={spec['device']}", "--policy.push_to_hub=false",
+        f"--batch_size={spec['batch_size']}", f"--steps={spec['steps']}", "--save_checkpoint=false",
+        "--num_workers=0", "--env_eval_freq=0", f"--log_freq={spec['log_freq']}",
+        f"--output_dir={output_dir}", *spec["extra"],
+    ]  # fmt: skip
+    env = {**os.environ, "OMP_NUM_THREADS": str(spec["threads"]), "HF_HUB_OFFLINE": "1"}
+    if pythonpath:
+        env["PYTHONPATH"] = pythonpath
+    result = subprocess.run(command, capture_output=True, text=True, env=env)
+    log = result.stdout + result.stderr
+    if result.returncode != 0:
+        raise RuntimeError(f"training with {python} failed:\n{log[-4000:]}")
+    if pythonpath and "hop fast reader: batched windows" not in log:
+        raise RuntimeError("the hooked LeRobot did not hand its dataset to HOPConfig.wrap_training_dataset")
+    rates = []
+    for line in log.splitlines():
+        if " loss:" not in line or " updt_s:" not in line:
+            continue
+        meters = dict(re.findall(r"(\w+):([\d.]+)(?=\s|$)", line))
+        seconds = sum(float(meters.get(key, 0.0)) for key in ("data_s", "prep_s", "updt_s"))
+        rates.append(spec["batch_size"] / seconds)
+    return rates[1:]
+
+
+def bench_train(spec: dict, venvs: list[Path], rounds: int) -> dict[str, dict]:
+    """Median samples/s per LeRobot (and for the first venv's LeRobot with the hook), interleaved."""
+    pythons = {}
+    for venv in venvs:
+        python = venv / "bin" / "python"
+        pythons[f"LeRobot {lerobot_version(python)} ({venv.name})"] = (python, None)
+    first = venvs[0] / "bin" / "python"
+    hooked = str(hooked_lerobot(venvs[0], Path(spec["tmp"])))
+    pythons[f"LeRobot {lerobot_version(first, hooked)} + training-dataset hook"] = (first, hooked)
+    rates: dict[str, list[float]] = {name: [] for name in pythons}
     for _ in range(rounds):
-        for name in paths:
-            steps[name] += run_train_path(name, spec)
-    return {name: spec["batch_size"] / statistics.median(times) for name, times in steps.items()}
+        for name, (python, pythonpath) in pythons.items():
+            rates[name] += train_samples_per_s(python, spec, pythonpath)
+    return {name: {"samples_per_s": statistics.median(r), "windows": len(r)} for name, r in rates.items()}
 
 
 # --------------------------------------------------------------------------------------------- loader
@@ -251,18 +188,6 @@ def loader_windows_per_s(
     return windows / (CLOCK[0]() - start)
 
 
-@contextmanager
-def legacy_reader():
-    from lerobot.datasets.dataset_reader import DatasetReader
-
-    original = DatasetReader._query_hf_dataset
-    install_legacy_reader()
-    try:
-        yield
-    finally:
-        DatasetReader._query_hf_dataset = original
-
-
 # ------------------------------------------------------------------------------------- select_action
 def hop_policy(device: str) -> HOPPolicy:
     torch.manual_seed(0)
@@ -275,8 +200,8 @@ def hop_policy(device: str) -> HOPPolicy:
     return HOPPolicy(config).to(device).eval()
 
 
-def today_select_action(policy: HOPPolicy, history: deque, obs: dict) -> torch.Tensor:
-    """select_action as of 34bb1a3: re-encode the left-padded, masked window every call."""
+def reencoding_select_action(policy: HOPPolicy, history: deque, obs: dict) -> torch.Tensor:
+    """select_action before it kept each step's tokens: re-encode the left-padded, masked window."""
     history.append(obs)
     n_pad = policy.config.n_obs_steps - len(history)
     window = {
@@ -297,12 +222,12 @@ def today_select_action(policy: HOPPolicy, history: deque, obs: dict) -> torch.T
 
 @torch.no_grad()
 def bench_select_action(device: str, calls: int) -> dict:
-    """Per-call times of today's and the new select_action (interleaved, same observations)."""
+    """Per-call times of the re-encoding and the incremental select_action (interleaved, same inputs)."""
     policy = hop_policy(device)
     rng = torch.Generator().manual_seed(0)
     history: deque = deque(maxlen=policy.config.n_obs_steps)
-    times: dict[str, list[float]] = {"today": [], "new": [], "new_bf16": []}
-    max_diff = {"new": 0.0, "new_bf16": 0.0}
+    times: dict[str, list[float]] = {"re-encoding": [], "incremental": [], "incremental_bf16": []}
+    max_diff = {"incremental": 0.0, "incremental_bf16": 0.0}
     bf16 = torch.autocast(device, dtype=torch.bfloat16)
     bf16_policy = hop_policy(device)
     sync = torch.cuda.synchronize if device == "cuda" else (lambda: None)
@@ -313,11 +238,11 @@ def bench_select_action(device: str, calls: int) -> dict:
         }
         actions = {}
         for name, call in (
-            ("today", lambda o=obs: today_select_action(policy, history, o)),
-            ("new", lambda o=obs: policy.select_action(o)),
-            ("new_bf16", lambda o=obs: bf16_policy.select_action(o)),
+            ("re-encoding", lambda o=obs: reencoding_select_action(policy, history, o)),
+            ("incremental", lambda o=obs: policy.select_action(o)),
+            ("incremental_bf16", lambda o=obs: bf16_policy.select_action(o)),
         ):
-            with bf16 if name == "new_bf16" else torch.autocast(device, enabled=False):
+            with bf16 if name == "incremental_bf16" else torch.autocast(device, enabled=False):
                 sync()
                 start = CLOCK[0]()
                 actions[name] = call()
@@ -326,7 +251,7 @@ def bench_select_action(device: str, calls: int) -> dict:
                     times[name].append(CLOCK[0]() - start)
         for name in max_diff:
             max_diff[name] = max(
-                max_diff[name], (actions[name].float() - actions["today"]).abs().max().item()
+                max_diff[name], (actions[name].float() - actions["re-encoding"]).abs().max().item()
             )
     return {name: percentiles_ms(samples) for name, samples in times.items()} | {"max_abs_diff": max_diff}
 
@@ -364,117 +289,81 @@ def episodes_per_min(policy_dir: Path, n_envs: int, device: str, tmp: Path) -> f
 # ----------------------------------------------------------------------------------------------- main
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--quick", action="store_true", help="today vs new, short runs, no eval (< 2 min)")
+    parser.add_argument("--quick", action="store_true", help="short runs, no eval (~3 min)")
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--batch-size", type=int, default=64)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument(
-        "--clock", choices=("wall", "cpu"), default=None, help="default: cpu on CPU, else wall"
+        "--venvs", type=Path, nargs="+", default=None, help="LeRobot venvs for the train rows"
     )
     parser.add_argument("--json", type=Path, default=None, help="also write the results here")
-    parser.add_argument("--depth", action="store_true", help="only the depth prior's training paths")
-    parser.add_argument("--train-worker", default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--depth", action="store_true", help="only the train rows, for the depth prior")
     args = parser.parse_args()
-    if args.train_worker:
-        return train_worker(json.loads(args.train_worker))
-    clock = args.clock or ("cpu" if args.device == "cpu" else "wall")
-    CLOCK[0] = time.process_time if clock == "cpu" else time.perf_counter
+    venvs = args.venvs or [venv for venv in DEFAULT_VENVS if (venv / "bin" / "python").exists()]
     torch.set_num_threads(args.threads)
-    paths = [next(iter(TRAIN_PATHS)), list(TRAIN_PATHS)[-1]] if args.quick else list(TRAIN_PATHS)
-    steps, rounds, calls = (8, 1, 100) if args.quick else (15, 2, 300)
-    if args.depth:
-        return bench_depth(args, clock, steps, rounds)
+    CLOCK[0] = time.process_time if args.device == "cpu" else time.perf_counter
+    steps, rounds, calls = (60, 1, 100) if args.quick else (120, 2, 300)
+    extra = ["--policy.object_observation=depth"] if args.depth else []
 
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         root = tmp / "dataset"
-        write_dataset(root)
+        write_dataset(root, depth=args.depth)
         spec = {
             "root": str(root), "tmp": tmp_name, "device": args.device, "batch_size": args.batch_size,
-            "steps": steps, "warmup": 2, "threads": args.threads, "clock": clock,
+            "steps": steps, "log_freq": 10, "threads": args.threads, "extra": extra,
         }  # fmt: skip
         with stage("train"):
-            train = bench_train(spec, paths, rounds)
-        with stage("loader"):
-            config = hop_policy("cpu").config
-            with legacy_reader():
-                loader_today = loader_windows_per_s(root, config, args.batch_size, False, min_s=1.0)
-            loader_new = loader_windows_per_s(root, config, args.batch_size, True, min_s=1.0)
-        with stage("select_action"):
-            latency = bench_select_action(args.device, calls)
-        eval_rate = {}
-        if not args.quick:  # each lerobot-eval call costs ~20 s of start-up
-            with stage("eval"):
-                save_policy(tmp / "policy", root, args.device)
-                eval_rate = {n: episodes_per_min(tmp / "policy", n, args.device, tmp) for n in (1, 2)}
+            train = bench_train(spec, venvs, rounds)
+        loader, latency, eval_rate = {}, {}, {}
+        if not args.depth:
+            with stage("loader"):
+                config = hop_policy("cpu").config
+                loader = {
+                    name: loader_windows_per_s(root, config, args.batch_size, windowed, min_s=2.0)
+                    for name, windowed in (("LeRobot's reader", False), ("WindowedDataset", True))
+                }
+            with stage("select_action"):
+                latency = bench_select_action(args.device, calls)
+            if not args.quick:  # each lerobot-eval call costs ~20 s of start-up
+                with stage("eval"):
+                    save_policy(tmp / "policy", root, args.device)
+                    eval_rate = {n: episodes_per_min(tmp / "policy", n, args.device, tmp) for n in (1, 2)}
 
-    today, new = train["today"], train[paths[-1]]
+    reference = next(iter(train.values()))["samples_per_s"]
     results = {
-        "machine": machine(args, clock),
-        "baseline_commit": BASELINE,
+        "machine": {"device": args.device, "torch_threads": args.threads, "quick": args.quick},
         "batch_size": args.batch_size,
-        "train_samples_per_s": train,
-        "train_speedup": new / today,
-        "loader_windows_per_s": loader_new,
-        "loader_windows_per_s_today": loader_today,
+        "object_observation": "depth" if args.depth else "pointcloud",
+        "train": train,
+        "loader_windows_per_s": loader,
         "select_action": latency,
-        "select_action_ms_p50": latency["new"]["p50_ms"],
-        "select_action_speedup": latency["today"]["p50_ms"] / latency["new"]["p50_ms"],
         "eval_episodes_per_min": {f"batch_size_{n}": rate for n, rate in eval_rate.items()},
     }
-    setup = f"{args.device}, {args.threads} thread(s), {clock} clock, batch {args.batch_size}"
-    print(f"| training path ({setup}) | samples/s | × today |")
+    setup = f"{args.device}, {args.threads} thread(s), batch {args.batch_size}"
+    print(f"| training path, {results['object_observation']} ({setup}) | samples/s | × first row |")
     print("|---|---|---|")
-    for name, rate in train.items():
-        print(f"| {name} | {rate:.0f} | {rate / today:.2f} |")
-    print("\n| data path alone | windows/s | × today |\n|---|---|---|")
-    print(f"| today's reader | {loader_today:.0f} | 1.00 |")
-    print(f"| WindowedDataset | {loader_new:.0f} | {loader_new / loader_today:.1f} |")
-    print("\n| select_action, batch 1 | p50 ms | p95 ms | max |action - today's| |\n|---|---|---|---|")
-    for name in ("today", "new", "new_bf16"):
-        diff = "" if name == "today" else f"{latency['max_abs_diff'][name]:.1e}"
-        print(f"| {name} | {latency[name]['p50_ms']:.2f} | {latency[name]['p95_ms']:.2f} | {diff} |")
+    for name, row in train.items():
+        print(f"| {name} | {row['samples_per_s']:.0f} | {row['samples_per_s'] / reference:.2f} |")
+    if loader:
+        lerobot_rate = loader["LeRobot's reader"]
+        print("\n| data path alone | windows/s | × LeRobot's |\n|---|---|---|")
+        for name, rate in loader.items():
+            print(f"| {name} | {rate:.0f} | {rate / lerobot_rate:.1f} |")
+    if latency:
+        print(
+            "\n| select_action, batch 1 | p50 ms | p95 ms | max |action - re-encoding| |\n|---|---|---|---|"
+        )
+        for name in ("re-encoding", "incremental", "incremental_bf16"):
+            diff = "" if name == "re-encoding" else f"{latency['max_abs_diff'][name]:.1e}"
+            print(f"| {name} | {latency[name]['p50_ms']:.2f} | {latency[name]['p95_ms']:.2f} | {diff} |")
     if eval_rate:
         rates = ", ".join(f"batch_size {n}: {rate:.1f} episodes/min" for n, rate in eval_rate.items())
         print(f"\nlerobot-eval hop_grasp_lift (600-step episodes): {rates}")
-    emit(results, args.json)
-
-
-def machine(args: argparse.Namespace, clock: str) -> dict:
-    return {"device": args.device, "torch_threads": args.threads, "clock": clock, "quick": args.quick}
-
-
-def emit(results: dict, path: Path | None) -> None:
-    """Print the results as one JSON line, and write them to `path` when given."""
     print(json.dumps(results))
-    if path:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(results, indent=2))
-
-
-def bench_depth(args: argparse.Namespace, clock: str, steps: int, rounds: int) -> None:
-    """Training samples/s of the depth prior's config, before the depth changes and with each one."""
-    with tempfile.TemporaryDirectory() as tmp_name:
-        root = Path(tmp_name) / "dataset"
-        write_dataset(root, depth=True)
-        spec = {
-            "root": str(root), "tmp": tmp_name, "device": args.device, "batch_size": args.batch_size,
-            "steps": steps, "warmup": 2, "threads": args.threads, "clock": clock,
-        }  # fmt: skip
-        with stage("depth train"):
-            train = bench_train(spec, list(DEPTH_PATHS), rounds)
-    before, now = train[next(iter(DEPTH_PATHS))], train[list(DEPTH_PATHS)[-1]]
-    results = {
-        "machine": machine(args, clock),
-        "batch_size": args.batch_size,
-        "depth_train_samples_per_s": train,
-        "depth_train_speedup": now / before,
-    }
-    setup = f"{args.device}, {args.threads} thread(s), {clock} clock, batch {args.batch_size}"
-    print(f"| depth prior training path ({setup}) | samples/s | × before |\n|---|---|---|")
-    for name, rate in train.items():
-        print(f"| {name} | {rate:.1f} | {rate / before:.2f} |")
-    emit(results, args.json)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(results, indent=2))
 
 
 if __name__ == "__main__":

@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
-# Create .venv with a Python >= 3.12 (PATH first, then pyenv) and install the project into it.
+# Create a venv with a Python >= 3.12 (PATH first, then pyenv) and install the project into it.
 # Idempotent: reinstalls only when pyproject.toml is newer than the last install.
 # `bootstrap.sh --which-python` prints the interpreter it would use and exits.
+# Environment: VENV (default .venv); LEROBOT_VERSION pins LeRobot (default: the newest release that
+# pyproject.toml admits), e.g. `VENV=.venv-lerobot-0.6 LEROBOT_VERSION=0.6.1 bash scripts/bootstrap.sh`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-VENV=.venv
+VENV=${VENV:-.venv}
+LEROBOT_VERSION=${LEROBOT_VERSION:-}
 STAMP=$VENV/.installed
 
 python_ok() {  # $1: interpreter; true if it runs and is >= 3.12
@@ -29,7 +32,7 @@ find_python() {
 }
 
 no_python() {
-  echo "error: lerobot-hop needs Python >= 3.12 (LeRobot 0.6 requires it), and none was found" >&2
+  echo "error: lerobot-hop needs Python >= 3.12 (LeRobot 0.6 and 0.7 require it), and none was found" >&2
   echo "       on PATH (python3.12, python3.13, python3.14, python3) or through pyenv. Install one," >&2
   echo "       e.g. 'pyenv install 3.12' or your distribution's python3.12 package, then rerun." >&2
   exit 1
@@ -46,9 +49,11 @@ if [ ! -x "$VENV/bin/python" ]; then
   "$PY" -m venv "$VENV"
 fi
 
-if [ ! -f "$STAMP" ] || [ pyproject.toml -nt "$STAMP" ]; then
-  echo ">> installing lerobot-hop and its dependencies into $VENV (first time: a few minutes)"
+if [ ! -f "$STAMP" ] || [ pyproject.toml -nt "$STAMP" ] || [ "$(cat "$STAMP")" != "lerobot $LEROBOT_VERSION" ]; then
+  PIN=()
+  [ -n "$LEROBOT_VERSION" ] && PIN=("lerobot[training,diffusion,evaluation,dataset-viz]==$LEROBOT_VERSION")
+  echo ">> installing lerobot-hop ${PIN[*]:-and the newest LeRobot it admits} into $VENV (first time: a few minutes)"
   "$VENV/bin/python" -m pip install --quiet --upgrade pip
-  "$VENV/bin/python" -m pip install --quiet -e ".[dev]"
-  touch "$STAMP"
+  "$VENV/bin/python" -m pip install --quiet -e ".[dev]" "${PIN[@]}"
+  echo "lerobot $LEROBOT_VERSION" > "$STAMP"
 fi

@@ -14,3 +14,5 @@ os.environ["HF_HUB_OFFLINE"] = "1"
 os.environ["HF_DATASETS_OFFLINE"] = "1"
 os.environ["WANDB_MODE"] = "disabled"
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+import lerobot_hop  # noqa: E402, F401  (first: it orders triton before any OpenGL context)

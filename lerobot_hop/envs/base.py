@@ -36,6 +36,12 @@ from lerobot_hop.robot import (
 )
 
 OBS_TYPES = ("pointcloud", "pointcloud_pixels")
+# How images reach the observation. "depth": `pixels` is the (d, d, 1) depth image alone (LeRobot 0.6's
+# lerobot-eval, this project's recorder and RL). "sim": LeRobot >= 0.7's simulation contract, where
+# every image is HWC uint8 with three channels and eval videos are read from the observation: `pixels`
+# is a dict with the RGB `camera` frame and, for pointcloud_pixels, the depth image as grey RGB.
+PIXELS_LAYOUTS = ("depth", "sim")
+CAMERA, DEPTH = "camera", "depth"  # the "sim" layout's image names
 RENDER_CAMERA = "task_view"  # oblique view from the robot's front right; sees over the cabinet
 RENDER_CAMERA_POS = np.array([1.55, -1.0, 1.0])
 RENDER_CAMERA_TARGET = np.array([0.5, -0.05, 0.2])
@@ -49,6 +55,11 @@ class TaskConfig:
     obs_type: str = "pointcloud"  # "pointcloud_pixels" adds a uint8 depth image under "pixels"
     render_size: tuple[int, int] = (256, 256)  # (height, width) of render() RGB frames
     depth_size: int = 128
+    pixels_layout: str = "depth"  # see PIXELS_LAYOUTS
+    # "sim" layout: episodes (from this env's first reset) whose observations carry a rendered camera
+    # frame; later ones carry a black frame of the same shape, so unfilmed episodes don't pay for
+    # software-GL frames (lerobot-eval films its first 10 episodes).
+    camera_episodes: int = 10
     success_hold_steps: int = 1
     init_joint_noise: float = 0.02  # rad, uniform, added to the ready pose (palm down) at reset
     settle_steps: int = 40  # physics steps with the robot holding still, so objects rest at reset
@@ -70,6 +81,8 @@ class HopTaskEnv(gym.Env, abc.ABC):
     def __init__(self, config: TaskConfig, render_mode: str | None = "rgb_array"):
         if config.obs_type not in OBS_TYPES:
             raise ValueError(f"obs_type must be one of {OBS_TYPES}, got {config.obs_type!r}")
+        if config.pixels_layout not in PIXELS_LAYOUTS:
+            raise ValueError(f"pixels_layout must be one of {PIXELS_LAYOUTS}, got {config.pixels_layout!r}")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
         self.config = config
@@ -82,9 +95,16 @@ class HopTaskEnv(gym.Env, abc.ABC):
             ENV_POINTCLOUD: gym.spaces.Box(-np.inf, np.inf, (NUM_POINTS, 3), np.float32),
             ENV_ENVIRONMENT_STATE: gym.spaces.Box(-np.inf, np.inf, (NUM_POINTS * 3,), np.float32),
         }
-        if config.obs_type == "pointcloud_pixels":
-            spaces["pixels"] = gym.spaces.Box(0, 255, (config.depth_size, config.depth_size, 1), np.uint8)
+        depth_shape = (config.depth_size, config.depth_size, 1)
+        if config.pixels_layout == "sim":
+            images = {CAMERA: gym.spaces.Box(0, 255, (*config.render_size, 3), np.uint8)}
+            if config.obs_type == "pointcloud_pixels":
+                images[DEPTH] = gym.spaces.Box(0, 255, (*depth_shape[:2], 3), np.uint8)
+            spaces["pixels"] = gym.spaces.Dict(images)
+        elif config.obs_type == "pointcloud_pixels":
+            spaces["pixels"] = gym.spaces.Box(0, 255, depth_shape, np.uint8)
         self.observation_space = gym.spaces.Dict(spaces)
+        self.episodes_started = 0
         self._compiled: dict[str, mujoco.MjModel] = {}
         self._renderers: dict[tuple[str, str], mujoco.Renderer] = {}
         self._activate(self._variants()[0])
@@ -171,6 +191,7 @@ class HopTaskEnv(gym.Env, abc.ABC):
         self.data.time = 0.0
         self.success_streak = 0
         self.succeeded = False
+        self.episodes_started += 1
         result = self._evaluate()
         return self._observation(), self._info(result)
 
@@ -234,9 +255,23 @@ class HopTaskEnv(gym.Env, abc.ABC):
             ENV_POINTCLOUD: points,
             ENV_ENVIRONMENT_STATE: points.reshape(-1),
         }
-        if self.config.obs_type == "pointcloud_pixels":
+        if self.config.pixels_layout == "sim":
+            obs["pixels"] = self._sim_images()
+        elif self.config.obs_type == "pointcloud_pixels":
             obs["pixels"] = self._depth_image()
         return obs
+
+    def _sim_images(self) -> dict[str, np.ndarray]:
+        """The "sim" layout's images: the camera frame (black once `camera_episodes` have been filmed)
+        and, with depth, the depth image repeated over three channels."""
+        if self.episodes_started <= self.config.camera_episodes:
+            camera = self.render()
+        else:
+            camera = np.zeros((*self.config.render_size, 3), np.uint8)
+        images = {CAMERA: camera}
+        if self.config.obs_type == "pointcloud_pixels":
+            images[DEPTH] = np.repeat(self._depth_image(), 3, axis=-1)
+        return images
 
     def _depth_image(self) -> np.ndarray:
         size = self.config.depth_size

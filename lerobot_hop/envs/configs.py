@@ -1,18 +1,26 @@
 """LeRobot env types `hop_grasp_lift`, `hop_lift_throw`, `hop_open_cabinet`, and their gym ids.
 
 Importing this module (which `import lerobot_hop` does) registers both, so
-`lerobot-eval --env.type=hop_grasp_lift --policy.path=...` finds the env without a `gym_*`
-package: the gym id `gym_<type>/<task>` that LeRobot derives is registered here, pointing at the
-env classes by string so that this import does not build any scene.
+`lerobot-eval --env.type=hop_grasp_lift --policy.path=...` finds the env. The gym ids are
+`lerobot_hop/<task>` (e.g. `lerobot_hop/GraspLift-v0`): LeRobot imports a gym id's namespace when the
+id is not registered yet, as in a fresh env worker process, and importing `lerobot_hop` registers
+them here, pointing at the env classes by string so that this import does not build any scene.
+
+LeRobot 0.6 builds the env from `gym_kwargs` and films it with `render()`. LeRobot >= 0.7 builds it
+from `sim_settings()` (its simulation contract: images HWC uint8 RGB, videos read from the
+observation), so there the env runs with `pixels_layout="sim"` and `get_env_processors()` turns the
+grey-RGB depth image back into the one-channel `observation.image` the policies were trained on.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import gymnasium as gym
-from lerobot.configs import FeatureType, PolicyFeature
+from lerobot.configs import FeatureType, PipelineFeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
+from lerobot.processor import ObservationProcessorStep, PolicyProcessorPipeline, ProcessorStepRegistry
 
 from lerobot_hop.features import (
     ACTION,
@@ -26,7 +34,7 @@ from lerobot_hop.features import (
     POINTCLOUD,
     STATE,
 )
-from lerobot_hop.robot.model import NUM_JOINTS
+from lerobot_hop.robot.model import JOINT_NAMES, NUM_JOINTS, ROBOT_TYPE
 
 EPISODE_LENGTH = 600  # 30 s at 20 Hz, as HOP's tasks
 PIXELS = "pixels"
@@ -38,9 +46,12 @@ GYM_TASKS = {  # env type -> (gym task name, entry point)
 }
 
 
+GYM_NAMESPACE = "lerobot_hop"  # the package that registers the ids: LeRobot imports it where needed
+
+
 def gym_id(env_type: str) -> str:
-    """The id LeRobot's EnvConfig.gym_id derives: gym_<type>/<task>."""
-    return f"gym_{env_type}/{GYM_TASKS[env_type][0]}"
+    """The id LeRobot's EnvConfig.gym_id derives: <package_name>/<task>."""
+    return f"{GYM_NAMESPACE}/{GYM_TASKS[env_type][0]}"
 
 
 def _register_gym_ids() -> None:
@@ -58,6 +69,7 @@ class HopEnvConfig(EnvConfig):
     obs_type: str = "pointcloud"  # or "pointcloud_pixels" (adds a depth image)
     render_size: int = 256
     depth_size: int = 128
+    camera_episodes: int = 10  # LeRobot >= 0.7: episodes per env filmed into the observation
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -80,6 +92,10 @@ class HopEnvConfig(EnvConfig):
             )
             self.features_map[PIXELS] = DEPTH_IMAGE
 
+    @property
+    def package_name(self) -> str:
+        return GYM_NAMESPACE
+
     def _task_kwargs(self) -> dict:
         return {}
 
@@ -92,6 +108,55 @@ class HopEnvConfig(EnvConfig):
             "depth_size": self.depth_size,
             **self._task_kwargs(),
         }
+
+    def sim_settings(self) -> dict[str, Any]:
+        """LeRobot >= 0.7: a Gymnasium env of absolute joint targets, images in the "sim" layout."""
+        return {
+            "type": "gym",
+            "task": self.task,
+            "fps": self.fps,
+            "control_mode": "position",
+            "semantics": f"{self.type}-position-v1",
+            "state_names": JOINT_NAMES,
+            "action_names": JOINT_NAMES,
+            "robot_type": ROBOT_TYPE,
+            "kwargs": {
+                "gym_id": self.gym_id,
+                "gym_kwargs": self.gym_kwargs
+                | {"pixels_layout": "sim", "camera_episodes": self.camera_episodes},
+                "disable_env_checker": self.disable_env_checker,
+            },
+        }
+
+    def get_env_processors(self):
+        return PolicyProcessorPipeline(steps=[SimImagesToPolicyStep()]), PolicyProcessorPipeline(steps=[])
+
+
+SIM_IMAGES = "observation.images"  # LeRobot >= 0.7 names the "sim" layout's images observation.images.<name>
+
+
+@ProcessorStepRegistry.register("hop_sim_images_to_policy")
+@dataclass
+class SimImagesToPolicyStep(ObservationProcessorStep):
+    """The "sim" layout's images as the policies take them: the depth image's first channel becomes
+    `observation.image` (1, H, W); the camera frame, filmed for videos only, is dropped."""
+
+    def observation(self, observation: dict) -> dict:
+        observation.pop(f"{SIM_IMAGES}.camera", None)
+        depth = observation.pop(f"{SIM_IMAGES}.depth", None)
+        if depth is not None:
+            observation[DEPTH_IMAGE] = depth[..., :1, :, :]
+        return observation
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        observation = dict(features[PipelineFeatureType.OBSERVATION])
+        observation.pop(f"{SIM_IMAGES}.camera", None)
+        depth = observation.pop(f"{SIM_IMAGES}.depth", None)
+        if depth is not None:
+            observation[DEPTH_IMAGE] = PolicyFeature(type=FeatureType.VISUAL, shape=(1, *depth.shape[1:]))
+        return {**features, PipelineFeatureType.OBSERVATION: observation}
 
 
 @dataclass

@@ -13,14 +13,14 @@ import pandas as pd
 import pytest
 from gl_helpers import requires_gl
 from lerobot.configs import FeatureType, NormalizationMode, PolicyFeature
-from lerobot.envs.factory import make_env, make_env_config
+from lerobot.envs.factory import make_env, make_env_config, make_env_pre_post_processors
 from lerobot.envs.utils import env_to_policy_features, preprocess_observation
 
 import lerobot_hop  # noqa: F401  (registers the env types)
 from lerobot_hop.envs.configs import GYM_TASKS
 from lerobot_hop.envs.experts import OpenCabinetExpert
 from lerobot_hop.envs.record import make_task_env, run_expert_episode
-from lerobot_hop.features import ACTION, ENVIRONMENT_STATE, STATE, dataset_features
+from lerobot_hop.features import ACTION, DEPTH_IMAGE, ENVIRONMENT_STATE, STATE, dataset_features
 from lerobot_hop.robot import NUM_JOINTS
 
 ENV_TYPES = sorted(GYM_TASKS)
@@ -39,21 +39,51 @@ def test_env_config_features_match_the_dataset(env_type):
     assert policy_features[ENVIRONMENT_STATE].type is FeatureType.ENV
 
 
+def policy_observation(vec, config, obs) -> dict:
+    """An env batch as lerobot-eval hands it to a policy: LeRobot >= 0.7's vector envs already use
+    LeRobot keys (canonical observations), 0.6's are mapped by preprocess_observation; then the env
+    processors."""
+    if vec.metadata.get("canonical_observations"):
+        from lerobot.envs.utils import prepare_canonical_observation
+
+        batch = prepare_canonical_observation(obs)
+    else:
+        batch = preprocess_observation(obs)
+    env_preprocessor, _ = make_env_pre_post_processors(config, None)
+    return {key: value for key, value in env_preprocessor(batch).items() if key.startswith("observation.")}
+
+
 @pytest.mark.parametrize("env_type", ENV_TYPES)
 def test_vectorised_env_observations_reach_policy_keys(env_type):
     config = make_env_config(env_type, episode_length=3)
-    vec = make_env(config, n_envs=2)[env_type][0]
+    vec = next(iter(make_env(config, n_envs=2).values()))[0]
     obs, _ = vec.reset(seed=[0, 1])
-    batch = preprocess_observation(obs)
+    batch = policy_observation(vec, config, obs)
     features = dataset_features()
-    assert set(features) - {ACTION} <= set(batch)
+    assert set(batch) == set(features) - {ACTION}  # camera frames (videos only) dropped
     for key in set(features) - {ACTION}:
         assert tuple(batch[key].shape) == (2, *features[key]["shape"])
     assert vec.call("_max_episode_steps") == (3, 3)
     for _ in range(3):
-        obs, _, terminated, truncated, _ = vec.step(np.stack([obs["agent_pos"][i] for i in range(2)]))
+        obs, _, terminated, truncated, _ = vec.step(batch[STATE].numpy())
     assert truncated.all() and not terminated.any()
     vec.close()
+
+
+@requires_gl
+def test_depth_observations_reach_the_policy_as_the_corpus_stores_them():
+    """pointcloud_pixels: the depth image arrives as one-channel observation.image in [0, 1], equal to
+    the env's own depth rendering, on every LeRobot (0.7 sends it as grey RGB)."""
+    config = make_env_config("hop_grasp_lift", episode_length=3, obs_type="pointcloud_pixels")
+    vec = next(iter(make_env(config, n_envs=1).values()))[0]
+    obs, _ = vec.reset(seed=[4])
+    batch = policy_observation(vec, config, obs)
+    assert batch[DEPTH_IMAGE].shape == (1, 1, 128, 128)
+    env = make_task_env("hop_grasp_lift", obs_type="pointcloud_pixels")
+    own, _ = env.reset(seed=4)
+    np.testing.assert_array_equal(np.rint(batch[DEPTH_IMAGE][0, 0].numpy() * 255), own["pixels"][..., 0])
+    vec.close()
+    env.close()
 
 
 @pytest.fixture(scope="module")

@@ -6,6 +6,8 @@ import pytest
 from hop_helpers import run_lerobot_train
 from hop_tiny_dataset import write_tiny_dataset
 
+from lerobot_hop.policies.hop import fast_reader
+
 
 @pytest.fixture(scope="session")
 def tiny_dataset_root(tmp_path_factory) -> Path:
@@ -23,8 +25,8 @@ def tiny_depth_dataset_root(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def trained_checkpoint(tiny_dataset_root, tmp_path_factory) -> Path:
-    """pretrained_model/ folder of a 30-step `python -m lerobot_hop.policies.hop.train` run (lerobot-train
-    with the batched window reader) on the tiny dataset."""
+    """pretrained_model/ folder of a 30-step `python -m lerobot_hop.policies.hop.train` run (LeRobot's
+    lerobot-train; the batched window reader only where LeRobot has the training-dataset hook)."""
     output_dir = tmp_path_factory.mktemp("hop_train") / "run"
     result = run_lerobot_train(
         [
@@ -39,5 +41,9 @@ def trained_checkpoint(tiny_dataset_root, tmp_path_factory) -> Path:
         output_dir,
         hop_train=True,
     )
-    assert "hop fast reader: batched windows for local/hop_tiny" in result.stdout + result.stderr
+    log = result.stdout + result.stderr
+    if fast_reader.lerobot_train_wraps_datasets():
+        assert "hop fast reader: batched windows for local/hop_tiny" in log
+    else:
+        assert "has no training-dataset hook, so batches come from LeRobot's reader" in log
     return output_dir / "checkpoints" / "last" / "pretrained_model"

@@ -37,7 +37,7 @@ def run_lerobot_train(
     args: list[str], output_dir: Path, timeout: int = 240, hop_train: bool = False
 ) -> subprocess.CompletedProcess:
     """Run lerobot-train, or `python -m lerobot_hop.policies.hop.train` with `hop_train`, in a subprocess
-    (it inherits the test env: HF_HOME, offline, no wandb)."""
+    (it inherits the test env: HF_HOME, offline)."""
     command = [
         *([sys.executable, "-m", "lerobot_hop.policies.hop.train"] if hop_train else [LEROBOT_TRAIN]),
         *args,

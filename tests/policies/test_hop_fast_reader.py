@@ -1,8 +1,8 @@
-"""The batched window reader returns exactly LeRobot's items, and lerobot-train still has its seam."""
+"""The batched window reader returns exactly LeRobot's items, and nothing in LeRobot is replaced."""
 
-import inspect
+import shutil
 
-import lerobot
+import lerobot.datasets
 import pytest
 import torch
 from lerobot.datasets import LeRobotDataset
@@ -39,14 +39,15 @@ def test_image_transforms_keep_lerobot_reader(tiny_depth_dataset_root):
     assert fast_reader.windowed(dataset) is dataset
 
 
-def check_items_equal(dataset: LeRobotDataset) -> dict:
-    """Assert WindowedDataset's items equal LeRobot's on padded and interior windows; one item."""
-    fast = fast_reader.WindowedDataset(dataset)
+def check_items_equal(dataset: LeRobotDataset, fast=None) -> dict:
+    """Assert the batched reader's items (WindowedDataset, or `fast`) equal LeRobot's on padded and
+    interior windows; one item."""
+    fast = fast or fast_reader.WindowedDataset(dataset)
     # Episode starts (padded windows), interiors and episode ends.
     indices = sorted({0, 1, 15, 16, 39, 40, 41, 55, len(dataset) - 1, *range(2, len(dataset), 9)})
     expected = [dataset[i] for i in indices]
     actual = fast.__getitems__(indices)
-    assert len(fast) == len(dataset) and fast.meta is dataset.meta
+    assert len(fast) == len(dataset)
     assert any(item["observation.state_is_pad"].any() for item in actual)
     for want, got in zip(expected, actual, strict=True):
         assert want.keys() == got.keys()
@@ -75,19 +76,70 @@ def test_dataloader_batches_equal_lerobot_batches(tiny_dataset_root):
                 assert want[key] == got[key], key
 
 
-def test_lerobot_train_still_builds_its_datasets_through_the_seam():
-    """install() relies on these LeRobot internals; a LeRobot update that changes them fails here."""
-    assert lerobot.__version__ in fast_reader.CHECKED_LEROBOT_VERSIONS
-    assert "make_train_eval_datasets(cfg)" in inspect.getsource(lerobot_train.train)
-    original = lerobot_train.make_train_eval_datasets
-    try:
-        fast_reader.install()
-        assert lerobot_train.make_train_eval_datasets.hop_windowed
-    finally:
-        lerobot_train.make_train_eval_datasets = original
+def test_hop_config_wraps_the_training_dataset_in_windows(tiny_dataset_root):
+    """The hook a lerobot-train with the proposed patch calls gives the batched reader."""
+    dataset = windows(tiny_dataset_root)
+    wrapped = HOPConfig(device="cpu").wrap_training_dataset(dataset)
+    assert isinstance(wrapped, fast_reader.WindowedDataset) and len(wrapped) == len(dataset)
 
 
-def test_install_refuses_an_unchecked_lerobot(monkeypatch):
-    monkeypatch.setattr(lerobot, "__version__", "9.9.9")
-    with pytest.raises(RuntimeError, match="checked against LeRobot"):
-        fast_reader.install()
+def test_importing_the_plugin_and_its_trainer_replaces_no_lerobot_function():
+    from lerobot.datasets import factory
+
+    import lerobot_hop  # noqa: F401
+    from lerobot_hop.policies.hop import train  # noqa: F401
+
+    for function in (
+        lerobot_train.make_train_eval_datasets,
+        lerobot_train.train,
+        lerobot_train.update_policy,
+    ):
+        assert function.__module__.startswith("lerobot."), function
+    assert lerobot_train.make_train_eval_datasets is factory.make_train_eval_datasets
+
+
+needs_reader_registry = pytest.mark.skipif(
+    not hasattr(lerobot.datasets, "register_dataset_reader"), reason="LeRobot < 0.7 has no reader registry"
+)
+
+
+@needs_reader_registry
+@pytest.mark.parametrize(
+    ("fixture", "repo_id", "episodes"),
+    [("tiny_dataset_root", "local/hop_tiny", None), ("tiny_dataset_root", "local/hop_tiny", [1, 4]),
+     ("tiny_depth_dataset_root", "local/hop_tiny_depth", [0, 3])],
+)  # fmt: skip
+def test_a_windowed_view_reads_like_the_dataset(fixture, repo_id, episodes, request, tmp_path):
+    """LeRobotDataset over a hop_windows view serves LeRobot's items of the original, batched."""
+    from lerobot_hop.policies.hop import windowed_storage
+
+    root = request.getfixturevalue(fixture)
+    view = windowed_storage.windowed_view(root, views=tmp_path)
+    dataset = windows(root, episodes, repo_id=repo_id)
+    through_view = windows(view, episodes, repo_id=repo_id)
+    assert isinstance(through_view.reader, windowed_storage.WindowedReader)
+    assert through_view.meta.storage_format == "hop_windows" and dataset.meta.storage_format == "lerobot"
+    check_items_equal(dataset, fast=through_view)
+    assert through_view.reader._rows is not None  # the batch came from the gathers
+
+
+@needs_reader_registry
+def test_a_view_leaves_the_dataset_alone_and_follows_its_metadata(tiny_dataset_root, tmp_path):
+    from lerobot_hop.policies.hop import windowed_storage
+
+    info = (tiny_dataset_root / "meta" / "info.json").read_text()
+    view = windowed_storage.windowed_view(tiny_dataset_root, views=tmp_path)
+    assert (tiny_dataset_root / "meta" / "info.json").read_text() == info
+    assert (view / "data").resolve() == (tiny_dataset_root / "data").resolve()
+    stamp = (view / ".hop_windows_source").read_text()
+    assert windowed_storage.windowed_view(tiny_dataset_root, views=tmp_path) == view  # reused as is
+    assert (view / ".hop_windows_source").read_text() == stamp
+    with pytest.raises(ValueError, match="needs the default one"):
+        windowed_storage.windowed_view(view, views=tmp_path / "again")
+    copy = tmp_path / "copy"
+    shutil.copytree(tiny_dataset_root, copy)
+    copy_view = windowed_storage.windowed_view(copy, views=tmp_path)
+    stats = copy / "meta" / "stats.json"
+    stats.write_text(stats.read_text() + "\n")  # the dataset's metadata changes: the view follows
+    assert windowed_storage.windowed_view(copy, views=tmp_path) == copy_view
+    assert (copy_view / "meta" / "stats.json").read_text() == stats.read_text()

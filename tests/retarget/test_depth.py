@@ -223,7 +223,6 @@ def test_lerobot_train_pretrains_the_depth_cnn_on_the_corpus(depth_job, tmp_path
         "--save_freq=2",
         "--batch_size=2",
         "--num_workers=0",
-        "--wandb.enable=false",
         "--log_freq=1",
         f"--output_dir={out}",
     )

@@ -181,7 +181,6 @@ def test_lerobot_train_runs_on_the_dataset(reference, tmp_path):
         "--batch_size=4",
         "--num_workers=0",
         "--save_checkpoint=false",
-        "--wandb.enable=false",
         "--log_freq=1",
         f"--output_dir={tmp_path / 'train'}",
     ]

@@ -159,3 +159,11 @@ class HOPConfig(PreTrainedConfig):
     @property
     def reward_delta_indices(self) -> None:
         return None
+
+    def wrap_training_dataset(self, dataset):
+        """The training dataset as HOP reads it: batched 16-step windows from column tensors, items
+        identical to LeRobot's (`fast_reader`). Called by a lerobot-train that has the hook proposed in
+        docs/upstream/training_dataset_hook.md; LeRobot's reader serves the batches elsewhere."""
+        from lerobot_hop.policies.hop.fast_reader import windowed
+
+        return windowed(dataset)

@@ -11,26 +11,26 @@ decoded once into a uint8 tensor and served as LeRobot serves them (float32 in [
 a 16-step depth window then costs a gather instead of 16 PNG decodes. Datasets with videos, other
 image modes, image transforms or language columns keep LeRobot's reader.
 
-lerobot-train builds its datasets inside `train()` and offers no hook to wrap them, so `install()`
-replaces `lerobot_train.make_train_eval_datasets` (the one seam there), for LeRobot versions it was
-checked against only; `python -m lerobot_hop.policies.hop.train` calls it.
+lerobot-train builds its datasets inside `train()` and, up to LeRobot 0.7.1, offers no public hook to
+wrap them; this project replaces no LeRobot function, so there lerobot-train reads through LeRobot's
+own reader. `docs/upstream/training_dataset_hook.md` is the small LeRobot patch that would add the
+hook (`PreTrainedConfig.wrap_training_dataset`, which `HOPConfig` implements with `windowed`) and the
+speed-up it unlocks. The project's own training loops (RL's demonstration windows, the tests' BC
+loops) use WindowedDataset directly.
 """
 
 import io
 import logging
+from collections.abc import Callable
 
-import lerobot
 import numpy as np
 import pyarrow as pa
 import torch
-from lerobot.datasets import LeRobotDataset
+from lerobot.configs import PreTrainedConfig
+from lerobot.datasets import LeRobotDataset, LeRobotDatasetMetadata
 from lerobot.datasets.feature_utils import get_delta_indices
 from PIL import Image
 from torch import Tensor
-
-# LeRobot versions whose lerobot-train calls `make_train_eval_datasets(cfg)` by module-global name and
-# whose items WindowedDataset reproduces (tests/policies/test_hop_fast_reader.py checks both).
-CHECKED_LEROBOT_VERSIONS = ("0.6.1",)
 
 
 def column_tensor(table: pa.Table, key: str) -> Tensor:
@@ -95,16 +95,17 @@ def _is_numeric(data_type: pa.DataType) -> bool:
     return pa.types.is_floating(data_type) or pa.types.is_integer(data_type) or pa.types.is_boolean(data_type)
 
 
-def unsupported_reason(dataset: LeRobotDataset) -> str | None:
-    """Why `dataset` needs LeRobot's own reader, or None when WindowedDataset reproduces its items."""
-    meta = dataset.meta
+def unsupported_reason(
+    meta: LeRobotDatasetMetadata, table: pa.Table, image_transforms: Callable | None
+) -> str | None:
+    """Why a dataset (its metadata, parquet table and image transforms) needs LeRobot's own reader, or
+    None when the batched gathers reproduce its items."""
     if meta.video_keys:
         return "it has video features"
     if meta.has_language_columns:
         return "it has language columns"
-    if meta.image_keys and dataset.image_transforms is not None:
+    if meta.image_keys and image_transforms is not None:
         return "it has image transforms"
-    table = dataset.hf_dataset.data
     for key in meta.image_keys:
         if (reason := _image_reason(table, key)) is not None:
             return reason
@@ -112,44 +113,26 @@ def unsupported_reason(dataset: LeRobotDataset) -> str | None:
     return f"columns {others} are not numeric" if others else None
 
 
-class WindowedDataset(torch.utils.data.Dataset):
-    """A LeRobotDataset whose items are gathered from column tensors; other attributes are the dataset's."""
+class WindowedRows:
+    """Items of a LeRobot dataset's rows, gathered in batches from its columns held as tensors."""
 
-    def __init__(self, dataset: LeRobotDataset):
-        reason = unsupported_reason(dataset)
-        if reason is not None:
-            raise ValueError(f"WindowedDataset cannot serve {dataset.repo_id}: {reason}.")
-        self.dataset = dataset
-        meta = dataset.meta
-        table = dataset.hf_dataset.data
+    def __init__(self, meta: LeRobotDatasetMetadata, table: pa.Table, delta_indices: dict[str, list[int]]):
         self.image_keys = set(meta.image_keys)
         self.columns = {
             key: image_tensor(table, key) if key in self.image_keys else column_tensor(table, key)
             for key in table.column_names
         }
-        deltas = get_delta_indices(dataset.delta_timestamps, meta.fps) if dataset.delta_timestamps else {}
-        self.deltas = {key: torch.tensor(delta) for key, delta in deltas.items()}
+        self.deltas = {key: torch.tensor(delta) for key, delta in delta_indices.items()}
         self.episode_start = torch.tensor(meta.episodes["dataset_from_index"])
         self.episode_end = torch.tensor(meta.episodes["dataset_to_index"])
-        # Absolute frame index -> row of this (possibly episode-filtered) dataset.
+        # Absolute frame index -> row of this (possibly episode-filtered) table.
         index = self.columns["index"]
         self.row_of = torch.full((int(index.max()) + 1,), -1, dtype=torch.int64)
         self.row_of[index] = torch.arange(len(index))
         self.tasks = list(meta.tasks.index)  # LeRobot names task_index i by the tasks table's i-th row
 
-    def __len__(self) -> int:
-        return len(self.dataset)
-
-    def __getattr__(self, name: str):
-        if name == "dataset" or name.startswith("__"):  # not yet set (unpickling) or a protocol lookup
-            raise AttributeError(name)
-        return getattr(self.dataset, name)
-
-    def __getitem__(self, idx: int) -> dict:
-        return self.__getitems__([idx])[0]
-
-    def __getitems__(self, indices: list[int]) -> list[dict]:
-        """The items of `indices` (DataLoader fetches a batch with one call, then collates it)."""
+    def items(self, indices: list[int]) -> list[dict]:
+        """The items of rows `indices`, as LeRobot's reader returns them."""
         batch = self.batch(torch.as_tensor(indices, dtype=torch.int64))
         tasks = batch.pop("task")
         keys = list(batch)
@@ -162,7 +145,7 @@ class WindowedDataset(torch.utils.data.Dataset):
         return values.float().div_(255) if key in self.image_keys else values
 
     def batch(self, rows: Tensor) -> dict[str, Tensor | list[str]]:
-        """Stacked items of dataset rows `rows` (B,): windows (B, T, ...) with `_is_pad` (B, T) masks."""
+        """Stacked items of rows `rows` (B,): windows (B, T, ...) with `_is_pad` (B, T) masks."""
         out = {key: self.column(key, rows) for key in self.columns if key not in self.deltas}
         absolute = self.columns["index"][rows, None]
         episode = self.columns["episode_index"][rows]
@@ -176,11 +159,48 @@ class WindowedDataset(torch.utils.data.Dataset):
         return out
 
 
+def _delta_indices(dataset: LeRobotDataset) -> dict[str, list[int]]:
+    if not dataset.delta_timestamps:
+        return {}
+    return get_delta_indices(dataset.delta_timestamps, dataset.meta.fps)
+
+
+class WindowedDataset(torch.utils.data.Dataset):
+    """A LeRobotDataset whose items are gathered from column tensors; other attributes are the dataset's."""
+
+    def __init__(self, dataset: LeRobotDataset):
+        table = dataset.hf_dataset.data
+        reason = unsupported_reason(dataset.meta, table, dataset.image_transforms)
+        if reason is not None:
+            raise ValueError(f"WindowedDataset cannot serve {dataset.repo_id}: {reason}.")
+        self.dataset = dataset
+        self.rows = WindowedRows(dataset.meta, table, _delta_indices(dataset))
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def __getattr__(self, name: str):
+        if name == "dataset" or name.startswith("__"):  # not yet set (unpickling) or a protocol lookup
+            raise AttributeError(name)
+        return getattr(self.dataset, name)
+
+    def __getitem__(self, idx: int) -> dict:
+        return self.rows.items([idx])[0]
+
+    def __getitems__(self, indices: list[int]) -> list[dict]:
+        """The items of `indices` (DataLoader fetches a batch with one call, then collates it)."""
+        return self.rows.items(indices)
+
+    def batch(self, rows: Tensor) -> dict[str, Tensor | list[str]]:
+        """Stacked items of dataset rows `rows` (B,): windows (B, T, ...) with `_is_pad` (B, T) masks."""
+        return self.rows.batch(rows)
+
+
 def windowed(dataset: LeRobotDataset | None) -> LeRobotDataset | WindowedDataset | None:
     """`dataset` as a WindowedDataset where that gives identical items, else unchanged."""
     if dataset is None:
         return None
-    reason = unsupported_reason(dataset)
+    reason = unsupported_reason(dataset.meta, dataset.hf_dataset.data, dataset.image_transforms)
     if reason is not None:
         logging.info(f"hop fast reader: LeRobot's reader for {dataset.repo_id}, as {reason}")
         return dataset
@@ -188,24 +208,7 @@ def windowed(dataset: LeRobotDataset | None) -> LeRobotDataset | WindowedDataset
     return WindowedDataset(dataset)
 
 
-def install() -> None:
-    """Make lerobot-train (this process) train on WindowedDatasets."""
-    from lerobot.scripts import lerobot_train
-
-    if lerobot.__version__ not in CHECKED_LEROBOT_VERSIONS:
-        raise RuntimeError(
-            f"lerobot_hop's fast reader wraps lerobot-train's make_train_eval_datasets, checked against "
-            f"LeRobot {', '.join(CHECKED_LEROBOT_VERSIONS)}; this is LeRobot {lerobot.__version__}. "
-            "Train with plain `lerobot-train` (LeRobot's reader), or check fast_reader against this "
-            "version and add it to CHECKED_LEROBOT_VERSIONS."
-        )
-    make_datasets = lerobot_train.make_train_eval_datasets
-    if getattr(make_datasets, "hop_windowed", False):
-        return
-
-    def make_train_eval_datasets(cfg):
-        train, evaluation = make_datasets(cfg)
-        return windowed(train), windowed(evaluation)
-
-    make_train_eval_datasets.hop_windowed = True
-    lerobot_train.make_train_eval_datasets = make_train_eval_datasets
+def lerobot_train_wraps_datasets() -> bool:
+    """Whether this LeRobot's lerobot-train hands its datasets to the policy config's
+    `wrap_training_dataset` (the hook proposed in docs/upstream/training_dataset_hook.md)."""
+    return hasattr(PreTrainedConfig, "wrap_training_dataset")
