@@ -1,12 +1,13 @@
 """HOP speed: the training path on each LeRobot, the data path, closed-loop select_action, batched eval.
 
-- train: samples/s of the project's training path, `python -m lerobot_hop.policies.hop.train` (LeRobot's
-  own lerobot-train), for the default hop config on a 16-step dataset on disk: one row per LeRobot
-  venv (`--venvs`; by default `.venv` and `.venv-lerobot-0.6` where they exist), and one for the first
-  venv's LeRobot with docs/upstream/training_dataset_hook.patch applied to a temporary copy of it (the
-  hook that lets HOPConfig serve batches from `fast_reader.WindowedDataset`). Fresh processes, rounds
-  interleaved; samples/s = batch / (data_s + prep_s + updt_s) as lerobot-train logs them (the median
-  over its log windows after the first), so it is wall time: run it on an idle machine.
+- train: samples/s for the default hop config on a 16-step dataset on disk, for each LeRobot venv
+  (`--venvs`; by default `.venv` and `.venv-lerobot-0.6` where they exist): plain `lerobot-train`
+  (LeRobot's reader) and the project's training path `python -m lerobot_hop.policies.hop.train`
+  (LeRobot's lerobot-train with the batched window reader where that LeRobot has a public way in);
+  and the project's path on the first venv's LeRobot with docs/upstream/training_dataset_hook.patch
+  applied to a temporary copy of it. Fresh processes, rounds interleaved; samples/s = batch /
+  (data_s + prep_s + updt_s) as lerobot-train logs them (the median over its log windows after the
+  first), so it is wall time: run it on an idle machine.
 - loader: windows/s of the training data path alone (DataLoader over the dataset as lerobot-train
   builds it, with LeRobot's EpisodeAwareSampler), LeRobot's reader vs WindowedDataset.
 - select_action: ms per call at batch 1 with a full history; the path before the incremental
@@ -41,6 +42,7 @@ from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.datasets import EpisodeAwareSampler, LeRobotDataset
 from lerobot.datasets.factory import resolve_delta_timestamps
 from lerobot.policies.factory import make_pre_post_processors
+from packaging.version import Version
 
 from lerobot_hop.datasets.export import depth_frame
 from lerobot_hop.policies.hop import fast_reader
@@ -121,17 +123,22 @@ def hooked_lerobot(venv: Path, tmp: Path) -> Path:
     return src
 
 
-def train_samples_per_s(python: Path, spec: dict, pythonpath: str | None) -> list[float]:
+TRAINERS = {"lerobot-train": "lerobot.scripts.lerobot_train", "hop train": "lerobot_hop.policies.hop.train"}
+
+
+def train_samples_per_s(python: Path, trainer: str, spec: dict, pythonpath: str | None) -> list[float]:
     """Samples/s of each lerobot-train log window after the first, for one fresh training process."""
     output_dir = Path(spec["tmp"]) / f"out_{time.monotonic_ns()}"
     command = [
-        str(python), "-m", "lerobot_hop.policies.hop.train",
+        str(python), "-m", TRAINERS[trainer],
         "--policy.type=hop", f"--dataset.repo_id={REPO_ID}", f"--dataset.root={spec['root']}",
         f"--policy.device={spec['device']}", "--policy.push_to_hub=false",
         f"--batch_size={spec['batch_size']}", f"--steps={spec['steps']}", "--save_checkpoint=false",
         "--num_workers=0", "--env_eval_freq=0", f"--log_freq={spec['log_freq']}",
         f"--output_dir={output_dir}", *spec["extra"],
     ]  # fmt: skip
+    if Version(lerobot_version(python, pythonpath)) >= Version("0.7"):
+        command.append("--trackio.enable=false")  # 0.7 tracks runs by default (0.6's wandb is off)
     env = {**os.environ, "OMP_NUM_THREADS": str(spec["threads"]), "HF_HUB_OFFLINE": "1"}
     if pythonpath:
         env["PYTHONPATH"] = pythonpath
@@ -152,18 +159,23 @@ def train_samples_per_s(python: Path, spec: dict, pythonpath: str | None) -> lis
 
 
 def bench_train(spec: dict, venvs: list[Path], rounds: int) -> dict[str, dict]:
-    """Median samples/s per LeRobot (and for the first venv's LeRobot with the hook), interleaved."""
-    pythons = {}
+    """Median samples/s per (LeRobot, trainer), and for the first venv's LeRobot with the hook."""
+    runs = {}
     for venv in venvs:
         python = venv / "bin" / "python"
-        pythons[f"LeRobot {lerobot_version(python)} ({venv.name})"] = (python, None)
+        for trainer in TRAINERS:
+            runs[f"LeRobot {lerobot_version(python)}, {trainer}"] = (python, trainer, None)
     first = venvs[0] / "bin" / "python"
     hooked = str(hooked_lerobot(venvs[0], Path(spec["tmp"])))
-    pythons[f"LeRobot {lerobot_version(first, hooked)} + training-dataset hook"] = (first, hooked)
-    rates: dict[str, list[float]] = {name: [] for name in pythons}
+    runs[f"LeRobot {lerobot_version(first, hooked)} + training-dataset hook, hop train"] = (
+        first,
+        "hop train",
+        hooked,
+    )
+    rates: dict[str, list[float]] = {name: [] for name in runs}
     for _ in range(rounds):
-        for name, (python, pythonpath) in pythons.items():
-            rates[name] += train_samples_per_s(python, spec, pythonpath)
+        for name, (python, trainer, pythonpath) in runs.items():
+            rates[name] += train_samples_per_s(python, trainer, spec, pythonpath)
     return {name: {"samples_per_s": statistics.median(r), "windows": len(r)} for name, r in rates.items()}
 
 

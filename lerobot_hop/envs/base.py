@@ -36,12 +36,12 @@ from lerobot_hop.robot import (
 )
 
 OBS_TYPES = ("pointcloud", "pointcloud_pixels")
-# How images reach the observation. "depth": `pixels` is the (d, d, 1) depth image alone (LeRobot 0.6's
-# lerobot-eval, this project's recorder and RL). "sim": LeRobot >= 0.7's simulation contract, where
-# every image is HWC uint8 with three channels and eval videos are read from the observation: `pixels`
-# is a dict with the RGB `camera` frame and, for pointcloud_pixels, the depth image as grey RGB.
+# How images reach the observation. "depth": `pixels` is the (d, d, 1) depth image alone, with
+# pointcloud_pixels (LeRobot 0.6's lerobot-eval, this project's recorder and RL). "sim": LeRobot >= 0.7's
+# simulation contract, where images are HWC uint8 with three channels and eval videos are read from
+# the observation: `pixels` is the depth image as grey RGB with pointcloud_pixels (the policy's input,
+# filmed as it is), else the RGB camera frame (filmed only).
 PIXELS_LAYOUTS = ("depth", "sim")
-CAMERA, DEPTH = "camera", "depth"  # the "sim" layout's image names
 RENDER_CAMERA = "task_view"  # oblique view from the robot's front right; sees over the cabinet
 RENDER_CAMERA_POS = np.array([1.55, -1.0, 1.0])
 RENDER_CAMERA_TARGET = np.array([0.5, -0.05, 0.2])
@@ -95,14 +95,11 @@ class HopTaskEnv(gym.Env, abc.ABC):
             ENV_POINTCLOUD: gym.spaces.Box(-np.inf, np.inf, (NUM_POINTS, 3), np.float32),
             ENV_ENVIRONMENT_STATE: gym.spaces.Box(-np.inf, np.inf, (NUM_POINTS * 3,), np.float32),
         }
-        depth_shape = (config.depth_size, config.depth_size, 1)
-        if config.pixels_layout == "sim":
-            images = {CAMERA: gym.spaces.Box(0, 255, (*config.render_size, 3), np.uint8)}
-            if config.obs_type == "pointcloud_pixels":
-                images[DEPTH] = gym.spaces.Box(0, 255, (*depth_shape[:2], 3), np.uint8)
-            spaces["pixels"] = gym.spaces.Dict(images)
-        elif config.obs_type == "pointcloud_pixels":
-            spaces["pixels"] = gym.spaces.Box(0, 255, depth_shape, np.uint8)
+        depth = config.obs_type == "pointcloud_pixels"
+        if depth or config.pixels_layout == "sim":
+            shape = (config.depth_size, config.depth_size) if depth else config.render_size
+            channels = 3 if config.pixels_layout == "sim" else 1
+            spaces["pixels"] = gym.spaces.Box(0, 255, (*shape, channels), np.uint8)
         self.observation_space = gym.spaces.Dict(spaces)
         self.episodes_started = 0
         self._compiled: dict[str, mujoco.MjModel] = {}
@@ -255,23 +252,19 @@ class HopTaskEnv(gym.Env, abc.ABC):
             ENV_POINTCLOUD: points,
             ENV_ENVIRONMENT_STATE: points.reshape(-1),
         }
-        if self.config.pixels_layout == "sim":
-            obs["pixels"] = self._sim_images()
-        elif self.config.obs_type == "pointcloud_pixels":
-            obs["pixels"] = self._depth_image()
+        sim = self.config.pixels_layout == "sim"
+        if self.config.obs_type == "pointcloud_pixels":
+            depth = self._depth_image()
+            obs["pixels"] = np.repeat(depth, 3, axis=-1) if sim else depth
+        elif sim:
+            obs["pixels"] = self._camera_frame()
         return obs
 
-    def _sim_images(self) -> dict[str, np.ndarray]:
-        """The "sim" layout's images: the camera frame (black once `camera_episodes` have been filmed)
-        and, with depth, the depth image repeated over three channels."""
+    def _camera_frame(self) -> np.ndarray:
+        """render(), for the first `camera_episodes` episodes of this env; a black frame after."""
         if self.episodes_started <= self.config.camera_episodes:
-            camera = self.render()
-        else:
-            camera = np.zeros((*self.config.render_size, 3), np.uint8)
-        images = {CAMERA: camera}
-        if self.config.obs_type == "pointcloud_pixels":
-            images[DEPTH] = np.repeat(self._depth_image(), 3, axis=-1)
-        return images
+            return self.render()
+        return np.zeros((*self.config.render_size, 3), np.uint8)
 
     def _depth_image(self) -> np.ndarray:
         size = self.config.depth_size

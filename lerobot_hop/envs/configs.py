@@ -8,8 +8,9 @@ them here, pointing at the env classes by string so that this import does not bu
 
 LeRobot 0.6 builds the env from `gym_kwargs` and films it with `render()`. LeRobot >= 0.7 builds it
 from `sim_settings()` (its simulation contract: images HWC uint8 RGB, videos read from the
-observation), so there the env runs with `pixels_layout="sim"` and `get_env_processors()` turns the
-grey-RGB depth image back into the one-channel `observation.image` the policies were trained on.
+observation), so there the env runs with `pixels_layout="sim"`: its one image is the depth image as
+grey RGB (pointcloud_pixels) or the camera frame, and `get_env_processors()` hands the policies the
+one-channel `observation.image` they were trained on (or drops the camera frame).
 """
 
 from __future__ import annotations
@@ -70,6 +71,9 @@ class HopEnvConfig(EnvConfig):
     render_size: int = 256
     depth_size: int = 128
     camera_episodes: int = 10  # LeRobot >= 0.7: episodes per env filmed into the observation
+    # Channels of the depth image (observation.image) the policy gets: 1, or 3 (the grey image repeated)
+    # for RGB image backbones such as diffusion's ResNet.
+    depth_channels: int = 1
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -129,33 +133,36 @@ class HopEnvConfig(EnvConfig):
         }
 
     def get_env_processors(self):
-        return PolicyProcessorPipeline(steps=[SimImagesToPolicyStep()]), PolicyProcessorPipeline(steps=[])
+        steps = [EnvImageToPolicyStep(self.obs_type == "pointcloud_pixels", self.depth_channels)]
+        return PolicyProcessorPipeline(steps=steps), PolicyProcessorPipeline(steps=[])
 
 
-SIM_IMAGES = "observation.images"  # LeRobot >= 0.7 names the "sim" layout's images observation.images.<name>
-
-
-@ProcessorStepRegistry.register("hop_sim_images_to_policy")
+@ProcessorStepRegistry.register("hop_env_image_to_policy")
 @dataclass
-class SimImagesToPolicyStep(ObservationProcessorStep):
-    """The "sim" layout's images as the policies take them: the depth image's first channel becomes
-    `observation.image` (1, H, W); the camera frame, filmed for videos only, is dropped."""
+class EnvImageToPolicyStep(ObservationProcessorStep):
+    """The env's image as the policies take it. With `depth` (obs_type pointcloud_pixels) it is the
+    depth image (LeRobot 0.7: grey RGB; 0.6: one channel), handed on as `observation.image` with
+    `depth_channels` channels (its first one, repeated); otherwise it is the camera frame LeRobot 0.7
+    films, which no policy observes, and is dropped."""
+
+    depth: bool = False
+    depth_channels: int = 1
 
     def observation(self, observation: dict) -> dict:
-        observation.pop(f"{SIM_IMAGES}.camera", None)
-        depth = observation.pop(f"{SIM_IMAGES}.depth", None)
-        if depth is not None:
-            observation[DEPTH_IMAGE] = depth[..., :1, :, :]
+        image = observation.pop(DEPTH_IMAGE, None)
+        if image is not None and self.depth:
+            grey = image[..., :1, :, :]
+            observation[DEPTH_IMAGE] = grey.expand(*grey.shape[:-3], self.depth_channels, *grey.shape[-2:])
         return observation
 
     def transform_features(
         self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
     ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
         observation = dict(features[PipelineFeatureType.OBSERVATION])
-        observation.pop(f"{SIM_IMAGES}.camera", None)
-        depth = observation.pop(f"{SIM_IMAGES}.depth", None)
-        if depth is not None:
-            observation[DEPTH_IMAGE] = PolicyFeature(type=FeatureType.VISUAL, shape=(1, *depth.shape[1:]))
+        image = observation.pop(DEPTH_IMAGE, None)
+        if image is not None and self.depth:
+            shape = (self.depth_channels, *image.shape[1:])
+            observation[DEPTH_IMAGE] = PolicyFeature(type=FeatureType.VISUAL, shape=shape)
         return {**features, PipelineFeatureType.OBSERVATION: observation}
 
 

@@ -193,9 +193,7 @@ CONDITION_FLAGS = {
 }
 
 
-def eval_unit(
-    cfg: ExperimentConfig, train: Unit, task: str, condition: str, observation: str = "pointcloud"
-) -> Unit:
+def eval_unit(cfg: ExperimentConfig, train: Unit, task: str, condition: str, arm: str) -> Unit:
     out = train.workdir.parent / f"eval_{condition}"
     e = cfg.eval
     command = [
@@ -204,8 +202,10 @@ def eval_unit(
         f"--eval.n_episodes={e.n_episodes}", f"--eval.batch_size={e.batch_size}", f"--seed={e.seed}",
         f"--policy.device={cfg.device}", f"--output_dir={out}", *CONDITION_FLAGS[condition],
     ]  # fmt: skip
-    if observation == "depth":
+    if observation_of(arm) == "depth":
         command.append("--env.obs_type=pointcloud_pixels")
+    if arm == "diffusion_depth":  # its ResNet takes 3 channels: the grey depth image, repeated
+        command.append("--env.depth_channels=3")
     return Unit(f"eval {train.name.removeprefix('bc ')} {condition}", command, out, needs=(train,), env=ENV)
 
 
@@ -227,9 +227,7 @@ def build_plan(cfg: ExperimentConfig) -> tuple[list[Unit], list[Run]]:
                 for arm in task_runs.arms:
                     observation = observation_of(arm)
                     train = bc_unit(cfg, task_runs, arm, num_demos, seed, demos[observation], priors)
-                    evals = {
-                        c: eval_unit(cfg, train, task_runs.task, c, observation) for c in task_runs.conditions
-                    }
+                    evals = {c: eval_unit(cfg, train, task_runs.task, c, arm) for c in task_runs.conditions}
                     units += [train, *evals.values()]
                     runs.append(Run(task_runs.task, arm, num_demos, seed, train, evals))
     return units, runs

@@ -71,17 +71,23 @@ def test_vectorised_env_observations_reach_policy_keys(env_type):
 
 
 @requires_gl
-def test_depth_observations_reach_the_policy_as_the_corpus_stores_them():
-    """pointcloud_pixels: the depth image arrives as one-channel observation.image in [0, 1], equal to
-    the env's own depth rendering, on every LeRobot (0.7 sends it as grey RGB)."""
-    config = make_env_config("hop_grasp_lift", episode_length=3, obs_type="pointcloud_pixels")
+@pytest.mark.parametrize("channels", [1, 3])
+def test_depth_observations_reach_the_policy_as_the_corpus_stores_them(channels):
+    """pointcloud_pixels: the depth image arrives as observation.image in [0, 1], equal to the env's
+    own depth rendering, on every LeRobot (0.7 sends it as grey RGB); `depth_channels=3` repeats it
+    for RGB backbones."""
+    config = make_env_config(
+        "hop_grasp_lift", episode_length=3, obs_type="pointcloud_pixels", depth_channels=channels
+    )
     vec = next(iter(make_env(config, n_envs=1).values()))[0]
     obs, _ = vec.reset(seed=[4])
     batch = policy_observation(vec, config, obs)
-    assert batch[DEPTH_IMAGE].shape == (1, 1, 128, 128)
+    assert batch[DEPTH_IMAGE].shape == (1, channels, 128, 128)
     env = make_task_env("hop_grasp_lift", obs_type="pointcloud_pixels")
     own, _ = env.reset(seed=4)
-    np.testing.assert_array_equal(np.rint(batch[DEPTH_IMAGE][0, 0].numpy() * 255), own["pixels"][..., 0])
+    for channel in range(channels):
+        levels = np.rint(batch[DEPTH_IMAGE][0, channel].numpy() * 255)
+        np.testing.assert_array_equal(levels, own["pixels"][..., 0])
     vec.close()
     env.close()
 

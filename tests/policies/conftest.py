@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+import lerobot.datasets
 import pytest
 from hop_helpers import run_lerobot_train
 from hop_tiny_dataset import write_tiny_dataset
@@ -42,7 +43,7 @@ def trained_checkpoint(tiny_dataset_root, tmp_path_factory) -> Path:
         hop_train=True,
     )
     log = result.stdout + result.stderr
-    if fast_reader.lerobot_train_wraps_datasets():
+    if fast_reader.lerobot_train_wraps_datasets() or hasattr(lerobot.datasets, "register_dataset_reader"):
         assert "hop fast reader: batched windows for local/hop_tiny" in log
     else:
         assert "has no training-dataset hook, so batches come from LeRobot's reader" in log
