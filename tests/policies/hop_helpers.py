@@ -34,11 +34,12 @@ def random_batch(batch_size: int = 2, steps: int = 16, seed: int = 0) -> dict[st
 
 
 def run_lerobot_train(
-    args: list[str], output_dir: Path, timeout: int = 240, hop_train: bool = False
+    args: list[str], output_dir: Path, timeout: int = 240, hop_train: bool = False, launcher: tuple = ()
 ) -> subprocess.CompletedProcess:
     """Run lerobot-train, or `python -m lerobot_hop.policies.hop.train` with `hop_train`, in a subprocess
-    (it inherits the test env: HF_HOME, offline)."""
+    (it inherits the test env: HF_HOME, offline), under `launcher` (e.g. torchrun's flags) when given."""
     command = [
+        *launcher,
         *([sys.executable, "-m", "lerobot_hop.policies.hop.train"] if hop_train else [LEROBOT_TRAIN]),
         *args,
         f"--output_dir={output_dir}",

@@ -5,15 +5,13 @@ all-reduces every backward, and the log counts both ranks' samples), the checkpo
 `--policy.path`, and the loss lands where single-process runs of the same effective batch land.
 """
 
-import os
 import re
-import subprocess
 import sys
 from importlib.util import find_spec
 from pathlib import Path
 
 import pytest
-from hop_helpers import LEROBOT_TRAIN, run_lerobot_train
+from hop_helpers import run_lerobot_train
 
 pytestmark = pytest.mark.skipif(
     find_spec("lerobot.distributed") is None, reason="this LeRobot has no lerobot.distributed (< 0.7)"
@@ -44,25 +42,13 @@ def logged(log: str, step: int) -> dict[str, float]:
 @pytest.fixture(scope="module")
 def ddp_run(tiny_dataset_root, tmp_path_factory) -> tuple[str, Path]:
     output_dir = tmp_path_factory.mktemp("hop_ddp") / "run"
-    command = [
-        TORCHRUN,
-        "--standalone",
-        f"--nproc_per_node={RANKS}",
-        LEROBOT_TRAIN,
-        *train_args(tiny_dataset_root, seed=0, batch_size=PER_RANK_BATCH),
-        f"--output_dir={output_dir}",
-        "--policy.device=cpu",
-        "--policy.push_to_hub=false",
-        "--num_workers=0",
-        "--env_eval_freq=0",
-        "--log_freq=10",
-    ]
-    result = subprocess.run(
-        command, capture_output=True, text=True, timeout=300, env={**os.environ, "OMP_NUM_THREADS": "1"}
+    result = run_lerobot_train(
+        train_args(tiny_dataset_root, seed=0, batch_size=PER_RANK_BATCH),
+        output_dir,
+        timeout=300,
+        launcher=(TORCHRUN, "--standalone", f"--nproc_per_node={RANKS}"),
     )
-    log = result.stdout + result.stderr
-    assert result.returncode == 0, f"torchrun lerobot-train failed:\n{log[-5000:]}"
-    return log, output_dir
+    return result.stdout + result.stderr, output_dir
 
 
 def test_both_ranks_train_one_model(ddp_run):
