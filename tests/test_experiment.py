@@ -9,13 +9,29 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
 import pytest
+import torch
+from lerobot.configs import PreTrainedConfig
+from lerobot.policies import ACTConfig, DiffusionConfig  # noqa: F401  (registers their config types)
+from lerobot.processor import PolicyProcessorPipeline
 
 from lerobot_hop.experiment.__main__ import parse
-from lerobot_hop.experiment.config import DEPTH_ARMS, ExperimentConfig, TaskRuns
-from lerobot_hop.experiment.plan import build_plan
-from lerobot_hop.experiment.report import loss_curve
+from lerobot_hop.experiment.config import (
+    ARMS,
+    BASELINE_ARMS,
+    DEPTH_ARMS,
+    EvalConfig,
+    ExperimentConfig,
+    TaskRuns,
+    TrainingConfig,
+)
+from lerobot_hop.experiment.plan import build_plan, checkpoint
+from lerobot_hop.experiment.report import loss_curve, mcnemar, paired_tests, wilson
+from lerobot_hop.experiment.select import SelectConfig, select
 from lerobot_hop.experiment.units import Unit, claim, run_unit, run_units, start_unit
+from lerobot_hop.features import STATE
 
 # like lerobot-train: refuses an existing output directory, then writes its output
 WRITE = "import pathlib, sys; out = pathlib.Path(sys.argv[1]); out.mkdir(); (out / 'out').write_text('ok')"
@@ -133,21 +149,141 @@ def test_arms_share_demos_budget_and_eval_seeds(tmp_path):
         by_cell.setdefault((run.task, run.num_demos, run.seed), []).append(run)
     for cell_runs in by_cell.values():
         assert len({r.arm for r in cell_runs}) == len(cfg.tasks[0].arms)
-        for name in ("dataset.root", "steps", "batch_size"):
+        for name in ("dataset.root", "batch_size"):
             assert len({flag(r.train.command, name) for r in cell_runs}) == 1, name
+        for family in (BASELINE_ARMS, set(ARMS) - set(BASELINE_ARMS)):  # each its own budget
+            assert len({flag(r.train.command, "steps") for r in cell_runs if r.arm in family}) == 1
         eval_seeds = {flag(u.command, "seed") for r in cell_runs for u in r.evals.values()}
         assert eval_seeds == {str(cfg.eval.seed)}
+        validation_seeds = {flag(u.command, "seed") for r in cell_runs for u in r.validations.values()}
+        assert validation_seeds == {str(cfg.eval.validation_seed)}
+
+
+def test_every_checkpoint_is_validated_and_the_selected_one_tested(tmp_path):
+    cfg = parse(["--scale=cpu", f"--output_dir={tmp_path}"])
+    units, runs = build_plan(cfg)
+    order = {u.workdir: i for i, u in enumerate(units)}
+    for run in runs:
+        steps = cfg.training(run.arm).checkpoint_steps()
+        assert sorted(run.validations) == steps and steps[-1] == int(flag(run.train.command, "steps"))
+        for step, unit in run.validations.items():
+            assert flag(unit.command, "policy.path") == str(checkpoint(run.train, step))
+            assert flag(unit.command, "eval.n_episodes") == str(cfg.eval.validation_episodes)
+            assert flag(unit.command, "env.camera_episodes") == "0"  # validation films nothing
+        assert [u.workdir for u in run.select.needs] == [u.workdir for u in run.validations.values()]
+        for unit in run.evals.values():
+            assert unit.needs == (run.select,)
+            assert flag(unit.command, "policy.path") == str(run.select.workdir / "pretrained_model")
+            assert flag(unit.command, "eval.n_episodes") == "50"
+        assert flag(run.equal_budget.command, "policy.path") == str(checkpoint(run.train, 9000))
+    # every 50-demo grasp & lift nominal test comes before any 10-demo unit and any other condition
+    first = [r for r in runs if r.task == "hop_grasp_lift" and r.num_demos == 50]
+    last_nominal = max(order[r.evals["nominal"].workdir] for r in first)
+    later = [u for r in runs for c, u in r.evals.items() if c != "nominal"]
+    later += [r.train for r in runs if r.num_demos == 10]
+    assert last_nominal < min(order[u.workdir] for u in later)
+
+
+def test_validation_seeds_must_not_overlap_test_seeds():
+    with pytest.raises(ValueError, match="overlap the test seeds"):
+        EvalConfig(n_episodes=50, seed=1000, validation_seed=1040)
+    with pytest.raises(ValueError, match="not a checkpoint step"):
+        ExperimentConfig(
+            bc=TrainingConfig(steps=9000, save_freq=1000), eval=EvalConfig(equal_budget_step=9500)
+        )
+
+
+def _validation(tmp_path: Path, scores: dict[int, tuple[float, float]]) -> tuple[Path, Path]:
+    """Fake lerobot-eval validation outputs and lerobot-train checkpoints for `select`."""
+    checkpoints = tmp_path / "train" / "checkpoints"
+    for step, (success, reward) in scores.items():
+        info = {"overall": {"pc_success": 100 * success, "avg_max_reward": reward, "n_episodes": 10}}
+        (tmp_path / "val" / f"{step:06d}").mkdir(parents=True)
+        (tmp_path / "val" / f"{step:06d}" / "eval_info.json").write_text(json.dumps(info))
+        for part in ("pretrained_model", "training_state"):
+            (checkpoints / f"{step:06d}" / part).mkdir(parents=True)
+    (checkpoints / "last").symlink_to(f"{max(scores):06d}")
+    return tmp_path / "val", checkpoints
+
+
+def test_select_takes_the_best_validation_score_and_prunes_the_rest(tmp_path):
+    val, checkpoints = _validation(
+        tmp_path, {1000: (0.3, 1.0), 2000: (0.6, 1.0), 3000: (0.6, 2.0), 4000: (0.2, 3.0)}
+    )
+    out = tmp_path / "selected"
+    chosen = select(SelectConfig(val, checkpoints, out, keep_steps=[1000]))
+    assert chosen.step == 3000  # ties on success go to the higher reward
+    assert (out / "pretrained_model").resolve() == (checkpoints / "003000" / "pretrained_model").resolve()
+    assert json.loads((out / "selection.json").read_text())["selected_step"] == 3000
+    assert sorted(p.name for p in checkpoints.iterdir() if p.name.isdigit()) == ["001000", "003000", "004000"]
+    assert not list(checkpoints.glob("*/training_state"))
+    assert (checkpoints / "last" / "pretrained_model").is_dir()
+
+
+def test_select_breaks_full_ties_toward_the_earlier_checkpoint(tmp_path):
+    val, checkpoints = _validation(tmp_path, {1000: (0.5, 1.0), 2000: (0.5, 1.0)})
+    assert select(SelectConfig(val, checkpoints, tmp_path / "selected", prune=False)).step == 1000
+    assert (checkpoints / "002000" / "training_state").is_dir()
+
+
+def test_intervals_and_paired_test_match_known_values():
+    low, high = wilson(0, 50)
+    assert low == 0.0 and high == pytest.approx(0.0713, abs=1e-3)  # the "rule of three" neighbourhood
+    low, high = wilson(25, 50)
+    assert low == pytest.approx(0.366, abs=1e-3) and high == pytest.approx(0.634, abs=1e-3)
+    assert mcnemar(10, 0) == pytest.approx(2 * 0.5**10)
+    assert mcnemar(5, 5) == 1.0 and mcnemar(0, 0) == 1.0
+
+
+def test_paired_tests_pair_the_same_seed_and_episode():
+    def entry(arm, seed, successes):
+        return {
+            "task": "t",
+            "num_demos": 50,
+            "condition": "nominal",
+            "arm": arm,
+            "seed": seed,
+            "successes": successes,
+        }
+
+    entries = [entry("hop_pretrained", 0, [True, True, False]), entry("hop_scratch", 0, [False, True, True]),
+               entry("hop_pretrained", 1, [True, False]), entry("hop_scratch", 1, [False, False]),
+               entry("diffusion", 0, [False, False, False])]  # fmt: skip
+    tests = {t["arm"]: t for t in paired_tests(entries)}
+    assert (tests["hop_scratch"]["pairs"], tests["hop_scratch"]["reference_only"]) == (5, 2)
+    assert tests["hop_scratch"]["arm_only"] == 1
+    assert (tests["diffusion"]["pairs"], tests["diffusion"]["seeds"]) == (3, [0])
+
+
+def test_an_interrupted_training_run_resumes_from_its_checkpoint(tmp_path):
+    out = tmp_path / "train"
+    marker = out / "checkpoint"
+    resume = [
+        sys.executable,
+        "-c",
+        "import pathlib, sys; (pathlib.Path(sys.argv[1]) / 'resumed').touch()",
+        str(out),
+    ]
+    unit = Unit(
+        "train", [sys.executable, "-c", WRITE, str(out)], out, resume_command=resume, resume_marker=marker
+    )
+    out.mkdir()
+    marker.touch()  # what a killed lerobot-train leaves: its last checkpoint
+    assert run_unit(unit).status == "ran"
+    assert (out / "resumed").exists() and marker.exists()
 
 
 def test_demo_seeds_never_overlap_evaluation_seeds(tmp_path):
     cfg = parse(["--scale=cpu", f"--output_dir={tmp_path}"])
     units, _ = build_plan(cfg)
     evaluated = set(range(cfg.eval.seed, cfg.eval.seed + cfg.eval.n_episodes))
+    validated = set(range(cfg.eval.validation_seed, cfg.eval.validation_seed + cfg.eval.validation_episodes))
     for unit in units:
         if unit.name.startswith("demos"):
             start, demos = int(flag(unit.command, "seed")), int(flag(unit.command, "num-demos"))
             recorded = range(start, start + 3 * demos)  # record's default attempt budget
             assert not set(recorded) & evaluated, unit.name
+            assert not set(recorded) & validated, unit.name
 
 
 def test_adding_a_seed_only_adds_units(tmp_path):
@@ -186,7 +322,7 @@ def test_loss_curve_reads_lerobot_train_logs(tmp_path):
 
 
 def test_depth_arms_train_and_evaluate_on_depth_units_of_their_own(tmp_path):
-    cfg = parse(["--scale=cpu_full", f"--output_dir={tmp_path}"])
+    cfg = parse(["--scale=paper", f"--output_dir={tmp_path}"])
     units, runs = build_plan(cfg)
     by_name = {u.name: u for u in units}
     corpus, prior = by_name["corpus depth"], by_name["pretrain hop_depth"]
@@ -218,21 +354,13 @@ def test_depth_arms_train_and_evaluate_on_depth_units_of_their_own(tmp_path):
 
 
 def test_adding_the_depth_setting_only_adds_units(tmp_path):
-    full = parse(["--scale=cpu_full", f"--output_dir={tmp_path}"])
-    without = parse(["--scale=cpu_full", f"--output_dir={tmp_path}"])
+    full = parse(["--scale=paper", f"--output_dir={tmp_path}"])
+    without = parse(["--scale=paper", f"--output_dir={tmp_path}"])
     without.tasks = [t for t in without.tasks if not set(t.arms) & set(DEPTH_ARMS)]
     assert len(without.tasks) < len(full.tasks)
     before = {u.workdir: (u.name, u.command) for u in build_plan(without)[0]}
     after = {u.workdir: (u.name, u.command) for u in build_plan(full)[0]}
     assert all(after[w] == c for w, c in before.items())
-
-
-def test_cpu_full_shares_every_unit_of_cpu():
-    """The 4-hour `cpu` grid is part of `cpu_full`: the same folders with the same commands."""
-    core, full = (build_plan(parse([f"--scale={scale}"]))[0] for scale in ("cpu", "cpu_full"))
-    after = {u.workdir: (u.name, u.command) for u in full}
-    assert len(full) > len(core)
-    assert all(after.get(u.workdir) == (u.name, u.command) for u in core)
 
 
 @pytest.mark.slow
@@ -252,27 +380,69 @@ def test_ci_depth_scale_end_to_end(tmp_path):
         else:  # HOP's depth CNN, though the demos also hold the point cloud
             assert config["object_observation"] == "depth"
     assert "| hop_grasp_lift | diffusion_depth | depth |" in (tmp_path / "results.md").read_text()
+    _, runs = build_plan(parse(["--scale=ci_depth", f"--output_dir={tmp_path}"]))
+    for run in runs:
+        demos = next(u for u in run.train.needs if u.name.startswith("demos"))
+        assert_inputs_normalised(checkpoint(run.train), demos.workdir)
+
+
+def dataset_frames(root: Path, keys: list[str]) -> dict[str, torch.Tensor]:
+    """Every frame of a LeRobot dataset's `keys`, stacked, from its parquet files."""
+    table = pd.concat([pd.read_parquet(f) for f in sorted((root / "data").glob("*/*.parquet"))])
+    return {key: torch.tensor(np.stack(table[key].to_numpy()), dtype=torch.float32) for key in keys}
+
+
+def assert_inputs_normalised(checkpoint_dir: Path, dataset_root: Path) -> None:
+    """Every vector input (state, environment_state) of a trained policy leaves its own preprocessor
+    rescaled to unit size: never raw. Point sets (N, 3) enter HOP's point encoder in metres, by design."""
+    config = PreTrainedConfig.from_pretrained(checkpoint_dir)
+    features = {key: list(f.shape) for key, f in config.input_features.items()}
+    if config.type == "hop":  # its config lists every dataset feature; the model reads these two
+        features = {key: features[key] for key in (STATE, config.object_feature_key)}
+    vectors = [key for key, shape in features.items() if len(shape) == 1]
+    assert vectors, features
+    raw = dataset_frames(dataset_root, vectors)
+    preprocessor = PolicyProcessorPipeline.from_pretrained(checkpoint_dir, "policy_preprocessor.json")
+    normalised = preprocessor(dict(raw))
+    for key in vectors:
+        assert not torch.allclose(normalised[key], raw[key]), f"{checkpoint_dir}: {key} enters unnormalised"
+        assert normalised[key].abs().max() <= 5.0, f"{checkpoint_dir}: {key} not at unit scale"
+    for key in set(features) - set(vectors):
+        if len(features[key]) == 2:  # a point set: metres within the workspace
+            assert dataset_frames(dataset_root, [key])[key].abs().max() < 2.0
 
 
 @pytest.mark.slow
 def test_ci_scale_end_to_end_then_cached(tmp_path):
-    """The real chain at toy size; a second invocation finds every unit done and reruns nothing."""
+    """The real chain at toy size, by the selection protocol; every arm's inputs reach its network
+    normalised; a second invocation finds every unit done and reruns nothing."""
     published = tmp_path / "published"
     command = [
         sys.executable, "-m", "lerobot_hop.experiment", "--scale=ci", f"--output_dir={tmp_path}",
         f"--publish_dir={published}",
     ]  # fmt: skip
-    first = subprocess.run(command, capture_output=True, text=True, timeout=1200)
+    first = subprocess.run(command, capture_output=True, text=True, timeout=1500)
     assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
     results = json.loads((tmp_path / "results.json").read_text())
     cfg = parse(["--scale=ci", f"--output_dir={tmp_path}"])
     expected = {(arm, c) for runs in cfg.tasks for arm in runs.arms for c in runs.conditions}
     assert {(r["arm"], r["condition"]) for r in results["runs"]} == expected
     for entry in results["runs"]:
-        assert 0.0 <= entry["success_rate"] <= 1.0
-        assert entry["n_episodes"] == cfg.eval.n_episodes
+        assert 0.0 <= entry["success_rate"] <= 1.0 and len(entry["successes"]) == cfg.eval.n_episodes
+        assert entry["n_episodes"] == cfg.eval.n_episodes and entry["checkpoint_step"] in (10, 20)
         assert entry["final_train_loss"] is not None
-    for name in ("success_vs_demos.png", "conditions.png", "loss_curves.png", "results.md"):
+        low, high = entry["ci95"]
+        assert low <= entry["success_rate"] <= high
+    arms = {arm for runs in cfg.tasks for arm in runs.arms}
+    assert {(v["arm"], v["step"]) for v in results["validation"]} == {(a, s) for a in arms for s in (10, 20)}
+    assert {e["arm"] for e in results["equal_budget"]} == arms
+    assert {t["arm"] for t in results["paired"]} == arms - {"hop_pretrained"}
+    _, runs = build_plan(cfg)
+    for run in runs:
+        demos = next(u for u in run.train.needs if u.name.startswith("demos"))
+        assert_inputs_normalised(run.select.workdir / "pretrained_model", demos.workdir)
+    for name in ("success_vs_steps.png", "success_vs_demos.png", "conditions.png", "loss_curves.png",
+                 "results.md"):  # fmt: skip
         assert (tmp_path / name).stat().st_size > 0
         assert (published / name).read_bytes() == (tmp_path / name).read_bytes()
     units, _ = build_plan(cfg)

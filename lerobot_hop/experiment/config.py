@@ -10,13 +10,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 # BC arms (paper §5, real-robot table): the prior finetuned, the same network from scratch, the
-# hand-only prior finetuned (its object encoder starts untrained), and LeRobot's diffusion policy,
-# all observing the object point cloud; then the depth setting (the paper's real-robot table is
-# the depth one): the prior pretrained on the depth corpus finetuned, the same network from
-# scratch, and LeRobot's diffusion on the same depth images. Each arm observes one thing.
-POINTCLOUD_ARMS = ("hop_pretrained", "hop_scratch", "hand_only_pretrained", "diffusion")
+# hand-only prior finetuned (its object encoder starts untrained), and LeRobot's diffusion policy and
+# ACT (the flattened point cloud as their environment_state), all observing the object point cloud;
+# then the depth setting (the paper's real-robot table is the depth one): the prior pretrained on the
+# depth corpus finetuned, the same network from scratch, and LeRobot's diffusion on the same depth
+# images. Each arm observes one thing.
+POINTCLOUD_ARMS = ("hop_pretrained", "hop_scratch", "hand_only_pretrained", "diffusion", "act")
 DEPTH_ARMS = ("hop_depth_pretrained", "hop_depth_scratch", "diffusion_depth")
 ARMS = POINTCLOUD_ARMS + DEPTH_ARMS
+# LeRobot's own policies: trained on the `baseline` budget with their own optimiser and lr schedule
+BASELINE_ARMS = ("diffusion", "act", "diffusion_depth")
 PRIOR_OF_ARM = {
     "hop_pretrained": "hop",
     "hand_only_pretrained": "hand_only",
@@ -50,12 +53,20 @@ class TrainingConfig:
 
     steps: int = 300
     batch_size: int = 32
-    save_freq: int | None = None  # None: only the final checkpoint
+    # a checkpoint every save_freq steps, each scored on the validation episodes (None: only the
+    # final checkpoint, which is then the one tested)
+    save_freq: int | None = None
     log_freq: int = 50
     num_workers: int = 0
-    # hop's optimiser (diffusion keeps LeRobot's own preset: AdamW 1e-4, cosine with warmup)
+    # hop's optimiser; the baselines keep their LeRobot presets (diffusion: Adam 1e-4, cosine with
+    # 500 warmup steps over the run; ACT: AdamW 1e-5, constant)
     lr: float = 1e-4
     scheduler: str = "constant"  # or "cosine"
+
+    def checkpoint_steps(self) -> list[int]:
+        """The steps lerobot-train saves a checkpoint at (every save_freq, and the last)."""
+        every = self.save_freq or self.steps
+        return sorted({*range(every, self.steps + 1, every), self.steps})
 
 
 @dataclass
@@ -77,6 +88,19 @@ class DiffusionArmConfig:
 
 
 @dataclass
+class ActArmConfig:
+    """LeRobot's ACT on the CPU: its defaults (4 encoder layers, 1 decoder layer, 8 heads, the VAE with
+    a 32-d latent and KL weight 10, AdamW 1e-5) with a narrower transformer and shorter chunks; its
+    default (512 wide, 3200 feed-forward, 100-step chunks) is ~15 s a step here. A chunk is 1 s at
+    20 Hz, and half of it runs before the next query (diffusion runs 8 of its 16)."""
+
+    dim_model: int = 256
+    dim_feedforward: int = 1024
+    chunk_size: int = 20
+    n_action_steps: int = 10
+
+
+@dataclass
 class TaskRuns:
     """The grid of BC runs on one task: arm x number of demos x seed, each evaluated per condition.
 
@@ -93,13 +117,28 @@ class TaskRuns:
 
 @dataclass
 class EvalConfig:
-    """lerobot-eval settings, identical for every arm; episodes start at seed `seed` (demos never do)."""
+    """lerobot-eval settings, identical for every arm. Test episodes start at seed `seed`; a run's
+    checkpoints are scored on `validation_episodes` others from `validation_seed`, and the best one
+    (`lerobot_hop.experiment.select`) is the one tested. Demo seeds overlap neither."""
 
     n_episodes: int = 10
     batch_size: int = 1
     seed: int = 1000
     episode_length: int = 600
     render_size: int = 256  # lerobot-eval films its first 10 episodes at this size
+    # LeRobot >= 0.7: test episodes filmed per evaluation (later ones record black frames, so their
+    # software-GL rendering costs nothing); validation films none
+    filmed_episodes: int = 10
+    validation_episodes: int = 10  # 0: no selection, the final checkpoint is tested
+    validation_seed: int = 5000
+    # also test every arm's checkpoint at this step (the equal-budget table); None: none
+    equal_budget_step: int | None = None
+
+    def __post_init__(self) -> None:
+        test = range(self.seed, self.seed + self.n_episodes)
+        validation = range(self.validation_seed, self.validation_seed + self.validation_episodes)
+        if set(test) & set(validation):
+            raise ValueError(f"validation seeds {validation} overlap the test seeds {test}")
 
 
 @dataclass
@@ -110,8 +149,10 @@ class ExperimentConfig:
     device: str = "cpu"  # training and evaluation device (cuda on a GPU machine)
     corpus: CorpusConfig = field(default_factory=CorpusConfig)
     pretrain: TrainingConfig = field(default_factory=TrainingConfig)
-    bc: TrainingConfig = field(default_factory=TrainingConfig)
+    bc: TrainingConfig = field(default_factory=TrainingConfig)  # the hop arms' finetuning
+    baseline: TrainingConfig = field(default_factory=TrainingConfig)  # diffusion and ACT (BASELINE_ARMS)
     diffusion: DiffusionArmConfig = field(default_factory=DiffusionArmConfig)
+    act: ActArmConfig = field(default_factory=ActArmConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
     tasks: list[TaskRuns] = field(default_factory=lambda: [TaskRuns()])
     # units run at once (each as soon as its inputs are done; each unit's torch gets cores // jobs
@@ -134,6 +175,16 @@ class ExperimentConfig:
             if unknown_conditions:
                 unknown = sorted(unknown_conditions)
                 raise ValueError(f"{runs.task}: conditions {unknown} do not apply; choose from {allowed}")
+
+        step = self.eval.equal_budget_step
+        arms = {arm for runs in self.tasks for arm in runs.arms}
+        for arm in sorted(arms):
+            if step is not None and step not in self.training(arm).checkpoint_steps():
+                raise ValueError(f"eval.equal_budget_step={step} is not a checkpoint step of arm {arm}")
+
+    def training(self, arm: str) -> TrainingConfig:
+        """The budget an arm trains on."""
+        return self.baseline if arm in BASELINE_ARMS else self.bc
 
     @property
     def priors(self) -> list[str]:

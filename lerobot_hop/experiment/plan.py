@@ -4,8 +4,13 @@
     corpus/                                   hop-retarget of the synthetic clips
     priors/{hop,hand_only}/                   lerobot-train --policy.type=hop (pretraining)
     demos/<task>/n<N>_s<seed>/                scripted-expert demos (seed-dependent, arm-independent)
-    runs/<task>/<arm>/n<N>_s<seed>/train/     BC: lerobot-train on those demos
-    runs/<task>/<arm>/n<N>_s<seed>/eval_<condition>/   lerobot-eval of the final checkpoint
+    runs/<task>/<arm>/n<N>_s<seed>/train/     BC: lerobot-train on those demos, a checkpoint every save_freq
+    runs/<task>/<arm>/n<N>_s<seed>/val/<step>/         lerobot-eval of each checkpoint, validation seeds
+    runs/<task>/<arm>/n<N>_s<seed>/selected/           the best of them on validation (`select`)
+    runs/<task>/<arm>/n<N>_s<seed>/eval_<condition>/   lerobot-eval of that checkpoint, test seeds
+    runs/<task>/<arm>/n<N>_s<seed>/eval_step<S>/       the checkpoint at eval.equal_budget_step, tested
+
+Without validation episodes (eval.validation_episodes=0) the final checkpoint is the one tested.
 
 The depth setting (arms `config.DEPTH_ARMS`) adds its own units beside these, never changing them:
 
@@ -23,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lerobot_hop.experiment.config import (
+    BASELINE_ARMS,
     PRIOR_OF_ARM,
     ExperimentConfig,
     TaskRuns,
@@ -30,7 +36,7 @@ from lerobot_hop.experiment.config import (
     observation_of,
 )
 from lerobot_hop.experiment.units import Unit
-from lerobot_hop.features import DEPTH_IMAGE, STATE
+from lerobot_hop.features import DEPTH_IMAGE, ENVIRONMENT_STATE, NUM_POINTS, STATE
 from lerobot_hop.robot.model import NUM_JOINTS
 
 BIN = Path(sys.executable).parent
@@ -53,19 +59,50 @@ class Run:
     num_demos: int
     seed: int
     train: Unit
-    evals: dict[str, Unit]
+    evals: dict[str, Unit]  # condition -> test evaluation of the tested checkpoint
+    validations: dict[int, Unit]  # checkpoint step -> its validation evaluation (none: no selection)
+    select: Unit | None = None  # picks the tested checkpoint from the validations
+    equal_budget: Unit | None = None  # test evaluation (nominal) of the checkpoint at equal_budget_step
 
     @property
     def observation(self) -> str:
         return observation_of(self.arm)
 
 
-def checkpoint(unit: Unit) -> Path:
-    return unit.workdir / "checkpoints" / "last" / "pretrained_model"
+def checkpoint(unit: Unit, step: int | None = None) -> Path:
+    """A train unit's checkpoint at `step` (lerobot-train's 6-digit folders), or its last one."""
+    name = "last" if step is None else f"{step:06d}"
+    return unit.workdir / "checkpoints" / name / "pretrained_model"
 
 
-def _train_command(cfg: ExperimentConfig, training: TrainingConfig, init: list[str], dataset_root: Path,
-                   repo_id: str, out: Path, seed: int, hop: bool) -> list[str]:  # fmt: skip
+def tested_checkpoint(run_dir: Path) -> Path:
+    """Where `select` links the checkpoint chosen on validation."""
+    return run_dir / "selected" / "pretrained_model"
+
+
+def _train_unit(name: str, command: list[str], out: Path, needs: tuple[Unit, ...]) -> Unit:
+    """lerobot-train as a unit; an interrupted run goes on from its last checkpoint (--resume=true)."""
+    train_config = checkpoint(Unit(name, command, out)) / "train_config.json"
+    resume = [
+        sys.executable,
+        "-m",
+        "lerobot_hop.policies.hop.train",
+        f"--config_path={train_config}",
+        "--resume=true",
+    ]
+    return Unit(name, command, out, needs=needs, env=ENV, resume_command=resume, resume_marker=train_config)
+
+
+def _train_command(
+    cfg: ExperimentConfig,
+    training: TrainingConfig,
+    init: list[str],
+    dataset_root: Path,
+    repo_id: str,
+    out: Path,
+    seed: int,
+    hop: bool,
+) -> list[str]:
     command = [
         sys.executable, "-m", "lerobot_hop.policies.hop.train", *init,
         f"--dataset.repo_id={repo_id}", f"--dataset.root={dataset_root}",
@@ -110,7 +147,7 @@ def prior_unit(cfg: ExperimentConfig, prior: str, corpus: Unit) -> Unit:
     dataset = corpus.workdir / "dataset"
     repo_id = corpus_repo_id(depth=prior == "hop_depth")
     command = _train_command(cfg, cfg.pretrain, init, dataset, repo_id, out, seed=0, hop=True)
-    return Unit(f"pretrain {prior}", command, out, needs=(corpus,), env=ENV)
+    return _train_unit(f"pretrain {prior}", command, out, needs=(corpus,))
 
 
 def demos_unit(
@@ -135,6 +172,31 @@ def demos_repo_id(task: str, num_demos: int, seed: int, observation: str = "poin
     return f"local/{task}_{'depth_' if observation == 'depth' else ''}n{num_demos}_s{seed}"
 
 
+# What LeRobot's baselines observe of the object without an image: the flattened point cloud as their
+# environment_state (the demos also hold it as observation.pointcloud, which they would load too).
+LOW_DIM_FEATURES = {
+    STATE: {"type": "STATE", "shape": [NUM_JOINTS]},
+    ENVIRONMENT_STATE: {"type": "ENV", "shape": [NUM_POINTS * 3]},
+}
+
+
+def _normalization(mode_of: dict[str, str]) -> str:
+    """--policy.normalization_mapping: LeRobot leaves a feature type missing from it unnormalised."""
+    return f"--policy.normalization_mapping={json.dumps(mode_of)}"
+
+
+def _act_init(cfg: ExperimentConfig) -> list[str]:
+    """ACT as its recipe normalises: every input and the action by mean and std."""
+    a = cfg.act
+    return [
+        "--policy.type=act", f"--policy.dim_model={a.dim_model}",
+        f"--policy.dim_feedforward={a.dim_feedforward}", f"--policy.chunk_size={a.chunk_size}",
+        f"--policy.n_action_steps={a.n_action_steps}",
+        f"--policy.input_features={json.dumps(LOW_DIM_FEATURES)}",
+        _normalization({"VISUAL": "MEAN_STD", "STATE": "MEAN_STD", "ENV": "MEAN_STD", "ACTION": "MEAN_STD"}),
+    ]  # fmt: skip
+
+
 def _diffusion_init(cfg: ExperimentConfig, depth: bool) -> list[str]:
     d = cfg.diffusion
     init = [
@@ -144,6 +206,9 @@ def _diffusion_init(cfg: ExperimentConfig, depth: bool) -> list[str]:
         f"--policy.noise_scheduler_type={d.noise_scheduler_type}",
         f"--policy.num_inference_steps={d.num_inference_steps}",
     ]  # fmt: skip
+    if not depth:  # Diffusion Policy's low-dim recipe (LeRobot's pusht keypoints): inputs to [-1, 1]
+        modes = {"VISUAL": "MEAN_STD", "STATE": "MIN_MAX", "ENV": "MIN_MAX", "ACTION": "MIN_MAX"}
+        return [*init, f"--policy.input_features={json.dumps(LOW_DIM_FEATURES)}", _normalization(modes)]
     if depth:
         # Proprio and the depth image only (the demos also hold the point cloud, which diffusion
         # would take as environment_state). LeRobot's image path: a ResNet-18 from scratch with
@@ -164,12 +229,21 @@ def _diffusion_init(cfg: ExperimentConfig, depth: bool) -> list[str]:
     return init
 
 
-def bc_unit(cfg: ExperimentConfig, runs: TaskRuns, arm: str, num_demos: int, seed: int, demos: Unit,
-            priors: dict[str, Unit]) -> Unit:  # fmt: skip
+def bc_unit(
+    cfg: ExperimentConfig,
+    runs: TaskRuns,
+    arm: str,
+    num_demos: int,
+    seed: int,
+    demos: Unit,
+    priors: dict[str, Unit],
+) -> Unit:
     out = cfg.output_dir / "runs" / runs.task / arm / f"n{num_demos}_s{seed}" / "train"
     needs: tuple[Unit, ...] = (demos,)
-    diffusion = arm in ("diffusion", "diffusion_depth")
-    if diffusion:
+    baseline = arm in BASELINE_ARMS
+    if arm == "act":
+        init = _act_init(cfg)
+    elif baseline:
         init = _diffusion_init(cfg, depth=arm == "diffusion_depth")
     elif arm == "hop_scratch":
         init = ["--policy.type=hop"]
@@ -182,8 +256,9 @@ def bc_unit(cfg: ExperimentConfig, runs: TaskRuns, arm: str, num_demos: int, see
             init.append("--policy.mask_object_observation=false")
         needs += (prior,)
     repo_id = demos_repo_id(runs.task, num_demos, seed, observation_of(arm))
-    command = _train_command(cfg, cfg.bc, init, demos.workdir, repo_id, out, seed, hop=not diffusion)
-    return Unit(f"bc {runs.task} {arm} n{num_demos} s{seed}", command, out, needs=needs, env=ENV)
+    training = cfg.training(arm)
+    command = _train_command(cfg, training, init, demos.workdir, repo_id, out, seed, hop=not baseline)
+    return _train_unit(f"bc {runs.task} {arm} n{num_demos} s{seed}", command, out, needs)
 
 
 CONDITION_FLAGS = {
@@ -193,28 +268,99 @@ CONDITION_FLAGS = {
 }
 
 
-def eval_unit(cfg: ExperimentConfig, train: Unit, task: str, condition: str, arm: str) -> Unit:
-    out = train.workdir.parent / f"eval_{condition}"
+def _eval_unit(
+    cfg: ExperimentConfig,
+    name: str,
+    policy: Path,
+    out: Path,
+    needs: tuple[Unit, ...],
+    task: str,
+    arm: str,
+    condition: str = "nominal",
+    validation: bool = False,
+) -> Unit:
     e = cfg.eval
+    episodes, seed = (e.validation_episodes, e.validation_seed) if validation else (e.n_episodes, e.seed)
     command = [
-        str(BIN / "lerobot-eval"), f"--policy.path={checkpoint(train)}", f"--env.type={task}",
+        str(BIN / "lerobot-eval"), f"--policy.path={policy}", f"--env.type={task}",
         f"--env.episode_length={e.episode_length}", f"--env.render_size={e.render_size}",
-        f"--eval.n_episodes={e.n_episodes}", f"--eval.batch_size={e.batch_size}", f"--seed={e.seed}",
+        f"--env.camera_episodes={0 if validation else e.filmed_episodes}",
+        f"--eval.n_episodes={episodes}", f"--eval.batch_size={e.batch_size}", f"--seed={seed}",
         f"--policy.device={cfg.device}", f"--output_dir={out}", *CONDITION_FLAGS[condition],
     ]  # fmt: skip
     if observation_of(arm) == "depth":
         command.append("--env.obs_type=pointcloud_pixels")
     if arm == "diffusion_depth":  # its ResNet takes 3 channels: the grey depth image, repeated
         command.append("--env.depth_channels=3")
-    return Unit(f"eval {train.name.removeprefix('bc ')} {condition}", command, out, needs=(train,), env=ENV)
+    return Unit(name, command, out, needs=needs, env=ENV)
+
+
+def run_units_of(
+    cfg: ExperimentConfig,
+    runs: TaskRuns,
+    arm: str,
+    num_demos: int,
+    seed: int,
+    demos: Unit,
+    priors: dict[str, Unit],
+) -> Run:
+    """A BC run's units: train, validate each checkpoint, select, test (per condition, equal budget)."""
+    train = bc_unit(cfg, runs, arm, num_demos, seed, demos, priors)
+    run_dir, label = train.workdir.parent, train.name.removeprefix("bc ")
+    validations, select, tested = {}, None, checkpoint(train)
+    if cfg.eval.validation_episodes:
+        for step in cfg.training(arm).checkpoint_steps():
+            out = run_dir / "val" / f"{step:06d}"
+            name = f"validate {label} step {step}"
+            validations[step] = _eval_unit(
+                cfg, name, checkpoint(train, step), out, (train,), runs.task, arm, validation=True
+            )
+        keep = [] if cfg.eval.equal_budget_step is None else [cfg.eval.equal_budget_step]
+        command = [
+            sys.executable, "-m", "lerobot_hop.experiment.select", f"--validation_dir={run_dir / 'val'}",
+            f"--checkpoints_dir={train.workdir / 'checkpoints'}", f"--output_dir={run_dir / 'selected'}",
+            f"--keep_steps={json.dumps(keep)}",
+        ]  # fmt: skip
+        select = Unit(f"select {label}", command, run_dir / "selected", needs=tuple(validations.values()))
+        tested = tested_checkpoint(run_dir)
+    needs = (select or train,)
+    evals = {
+        condition: _eval_unit(
+            cfg,
+            f"eval {label} {condition}",
+            tested,
+            run_dir / f"eval_{condition}",
+            needs,
+            runs.task,
+            arm,
+            condition,
+        )
+        for condition in runs.conditions
+    }
+    equal_budget = None
+    if cfg.eval.equal_budget_step is not None:
+        step = cfg.eval.equal_budget_step
+        equal_budget = _eval_unit(
+            cfg,
+            f"eval {label} step {step}",
+            checkpoint(train, step),
+            run_dir / f"eval_step{step}",
+            needs,
+            runs.task,
+            arm,
+        )
+    return Run(runs.task, arm, num_demos, seed, train, evals, validations, select, equal_budget)
 
 
 def build_plan(cfg: ExperimentConfig) -> tuple[list[Unit], list[Run]]:
-    """All units in a runnable order (inputs first), and the BC runs they make up."""
+    """All units in a runnable order (inputs first), and the BC runs they make up.
+
+    Every run's nominal test comes first, in config order (so the cells listed first finish first);
+    the other conditions and the equal-budget tests follow the whole grid."""
     corpora = {depth: corpus_unit(cfg, depth) for depth in (False, True)}
     priors = {prior: prior_unit(cfg, prior, corpora[prior == "hop_depth"]) for prior in cfg.priors}
     needed = [corpus for depth, corpus in corpora.items() if any((p == "hop_depth") == depth for p in priors)]
-    units = needed + list(priors.values())
+    units, later = needed + list(priors.values()), []
     runs: list[Run] = []
     for task_runs in cfg.tasks:
         observations = [
@@ -225,9 +371,11 @@ def build_plan(cfg: ExperimentConfig) -> tuple[list[Unit], list[Run]]:
                 demos = {o: demos_unit(cfg, task_runs.task, num_demos, seed, o) for o in observations}
                 units += demos.values()
                 for arm in task_runs.arms:
-                    observation = observation_of(arm)
-                    train = bc_unit(cfg, task_runs, arm, num_demos, seed, demos[observation], priors)
-                    evals = {c: eval_unit(cfg, train, task_runs.task, c, arm) for c in task_runs.conditions}
-                    units += [train, *evals.values()]
-                    runs.append(Run(task_runs.task, arm, num_demos, seed, train, evals))
-    return units, runs
+                    arm_demos = demos[observation_of(arm)]
+                    run = run_units_of(cfg, task_runs, arm, num_demos, seed, arm_demos, priors)
+                    units += [run.train, *run.validations.values(), *([run.select] if run.select else [])]
+                    units += [unit for condition, unit in run.evals.items() if condition == "nominal"]
+                    later += [unit for condition, unit in run.evals.items() if condition != "nominal"]
+                    later += [run.equal_budget] if run.equal_budget else []
+                    runs.append(run)
+    return units + later, runs

@@ -11,9 +11,21 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
+from scipy.stats import binomtest
 
-from lerobot_hop.experiment.config import ARMS, CONDITIONS, DEPTH_ARMS, ExperimentConfig, observation_of
-from lerobot_hop.experiment.plan import Run, checkpoint
+from lerobot_hop.experiment.config import (
+    ARMS,
+    BASELINE_ARMS,
+    CONDITIONS,
+    DEPTH_ARMS,
+    ExperimentConfig,
+    observation_of,
+)
+from lerobot_hop.experiment.plan import Run
+from lerobot_hop.experiment.select import best
+from lerobot_hop.experiment.units import Unit
+
+_SELECTION_RULE = (best.__doc__ or "").rstrip(".").lower()
 
 # lerobot-train logs "step:100 smpl:6K ep:29 epch:0.58 loss:0.279 ..." every log_freq steps; it
 # prints steps >= 1000 rounded ("1K"), so a line's step is taken from its position instead.
@@ -28,46 +40,146 @@ def loss_curve(log: Path, log_freq: int) -> list[tuple[int, float]]:
     return [((i + 1) * log_freq, loss) for i, loss in enumerate(losses)]
 
 
-def collect(cfg: ExperimentConfig, runs: list[Run]) -> list[dict]:
-    """One entry per finished evaluation: the `runs` list of results.json."""
-    entries = []
+def episode_successes(info_path: Path) -> list[bool]:
+    """Per-episode success, in episode (seed) order, from lerobot-eval's eval_info.json."""
+    info = json.loads(info_path.read_text())
+    return [bool(s) for task in info["per_task"] for s in task["metrics"]["successes"]]
+
+
+def wilson(successes: int, episodes: int) -> tuple[float, float]:
+    """The Wilson 95 % interval of a success rate."""
+    interval = binomtest(successes, episodes).proportion_ci(0.95, method="wilson")
+    return float(interval.low), float(interval.high)
+
+
+def mcnemar(wins: int, losses: int) -> float:
+    """Two-sided exact McNemar p-value from the discordant pairs (a won where b failed, and back)."""
+    return float(binomtest(wins, wins + losses, 0.5).pvalue) if wins + losses else 1.0
+
+
+def _unit_seconds(unit: Unit) -> float | None:
+    return json.loads(unit.done.read_text())["seconds"] if unit.done.exists() else None
+
+
+def _selected_step(cfg: ExperimentConfig, run: Run) -> int:
+    if run.select is None:
+        return cfg.training(run.arm).steps
+    return json.loads((run.select.workdir / "selection.json").read_text())["selected_step"]
+
+
+def _test_entry(cfg: ExperimentConfig, run: Run, condition: str, unit: Unit, step: int) -> dict | None:
+    info_path = unit.workdir / "eval_info.json"
+    if not unit.done.exists() or not info_path.exists():
+        return None
+    overall = json.loads(info_path.read_text())["overall"]
+    successes = episode_successes(info_path)
+    training = cfg.training(run.arm)
+    curve = loss_curve(run.train.log, training.log_freq)
+    return {
+        "task": run.task,
+        "arm": run.arm,
+        "observation": run.observation,  # of the object: "pointcloud" or "depth" image
+        "num_demos": run.num_demos,
+        "seed": run.seed,
+        "condition": condition,
+        "success_rate": overall["pc_success"] / 100,
+        "n_episodes": overall["n_episodes"],
+        "ci95": wilson(sum(successes), len(successes)),
+        "successes": successes,
+        "avg_max_reward": overall["avg_max_reward"],
+        "avg_sum_reward": overall["avg_sum_reward"],
+        "checkpoint_step": step,
+        "train_steps": training.steps,
+        "train_seconds": _unit_seconds(run.train),
+        "final_train_loss": curve[-1][1] if curve else None,
+        "eval_seed_start": cfg.eval.seed,
+        "checkpoint": next(a.split("=", 1)[1] for a in unit.command if a.startswith("--policy.path=")),
+    }
+
+
+def collect(cfg: ExperimentConfig, runs: list[Run]) -> dict[str, list[dict]]:
+    """The finished evaluations: "runs" (the tested checkpoint, per condition), "equal_budget" (the
+    checkpoint at eval.equal_budget_step) and "validation" (every checkpoint, validation seeds)."""
+    tested, equal, validation = [], [], []
     for run in runs:
-        curve = loss_curve(run.train.log, cfg.bc.log_freq)
-        for condition, unit in run.evals.items():
+        if run.select is None or run.select.done.exists():
+            step = _selected_step(cfg, run)
+            tested += [_test_entry(cfg, run, c, unit, step) for c, unit in run.evals.items()]
+        if run.equal_budget is not None:
+            equal.append(_test_entry(cfg, run, "nominal", run.equal_budget, cfg.eval.equal_budget_step))
+        for step, unit in run.validations.items():
             info_path = unit.workdir / "eval_info.json"
-            if not unit.done.exists() or not info_path.exists():
-                continue
-            overall = json.loads(info_path.read_text())["overall"]
-            entries.append(
-                {
-                    "task": run.task,
-                    "arm": run.arm,
-                    "observation": run.observation,  # of the object: "pointcloud" or "depth" image
-                    "num_demos": run.num_demos,
-                    "seed": run.seed,
-                    "condition": condition,
-                    "success_rate": overall["pc_success"] / 100,
-                    "n_episodes": overall["n_episodes"],
-                    "avg_max_reward": overall["avg_max_reward"],
-                    "avg_sum_reward": overall["avg_sum_reward"],
-                    "train_steps": cfg.bc.steps,
-                    "final_train_loss": curve[-1][1] if curve else None,
-                    "eval_seed_start": cfg.eval.seed,
-                    "checkpoint": str(checkpoint(run.train)),
-                }
-            )
-    return entries
+            if unit.done.exists() and info_path.exists():
+                overall = json.loads(info_path.read_text())["overall"]
+                cell = {"task": run.task, "arm": run.arm, "num_demos": run.num_demos, "seed": run.seed}
+                validation.append(
+                    {
+                        **cell,
+                        "step": step,
+                        "success_rate": overall["pc_success"] / 100,
+                        "n_episodes": overall["n_episodes"],
+                    }
+                )
+    return {
+        "runs": [e for e in tested if e],
+        "equal_budget": [e for e in equal if e],
+        "validation": validation,
+    }
 
 
 def summarise(entries: list[dict]) -> dict[tuple, dict]:
-    """(task, arm, num_demos, condition) -> mean, std and count of success over seeds."""
-    groups: dict[tuple, list[float]] = defaultdict(list)
+    """(task, arm, num_demos, condition) -> mean, std and count over seeds, and the Wilson interval of
+    the episodes pooled over seeds."""
+    groups: dict[tuple, list[dict]] = defaultdict(list)
     for e in entries:
-        groups[(e["task"], e["arm"], e["num_demos"], e["condition"])].append(e["success_rate"])
-    return {
-        key: {"mean": float(np.mean(v)), "std": float(np.std(v)), "seeds": len(v)}
-        for key, v in sorted(groups.items(), key=lambda kv: _row_order(*kv[0]))
-    }
+        groups[(e["task"], e["arm"], e["num_demos"], e["condition"])].append(e)
+    summary = {}
+    for key, group in sorted(groups.items(), key=lambda kv: _row_order(*kv[0])):
+        rates = [e["success_rate"] for e in group]
+        successes = sum(sum(e["successes"]) for e in group)
+        episodes = sum(len(e["successes"]) for e in group)
+        summary[key] = {
+            "mean": float(np.mean(rates)),
+            "std": float(np.std(rates)),
+            "seeds": len(rates),
+            "episodes": episodes,
+            "ci95": wilson(successes, episodes),
+            "checkpoint_steps": [e["checkpoint_step"] for e in group],
+        }
+    return summary
+
+
+def paired_tests(entries: list[dict], reference: str = "hop_pretrained") -> list[dict]:
+    """`reference` against every other arm on the same (seed, episode) pairs: McNemar's exact test."""
+    by_arm: dict[tuple, dict[str, dict[int, list[bool]]]] = defaultdict(lambda: defaultdict(dict))
+    for e in entries:
+        by_arm[(e["task"], e["num_demos"], e["condition"])][e["arm"]][e["seed"]] = e["successes"]
+    tests = []
+    for (task, demos, condition), arms in sorted(
+        by_arm.items(), key=lambda kv: _row_order(kv[0][0], reference, *kv[0][1:])
+    ):
+        for arm in sorted(set(arms) - {reference}, key=_arm_order):
+            seeds = sorted(set(arms.get(reference, {})) & set(arms[arm]))
+            pairs = [p for s in seeds for p in zip(arms[reference][s], arms[arm][s], strict=False)]
+            if not pairs:
+                continue
+            wins = sum(a and not b for a, b in pairs)
+            losses = sum(b and not a for a, b in pairs)
+            tests.append(
+                {
+                    "task": task,
+                    "num_demos": demos,
+                    "condition": condition,
+                    "reference": reference,
+                    "arm": arm,
+                    "pairs": len(pairs),
+                    "seeds": seeds,
+                    "reference_only": wins,
+                    "arm_only": losses,
+                    "p_value": mcnemar(wins, losses),
+                }
+            )
+    return tests
 
 
 def _row_order(task: str, arm: str, num_demos: int, condition: str) -> tuple:
@@ -78,39 +190,76 @@ def _arm_order(arm: str) -> int:
     return ARMS.index(arm) if arm in ARMS else len(ARMS)
 
 
-def markdown(cfg: ExperimentConfig, entries: list[dict]) -> str:
-    summary = summarise(entries)
+def _cell(s: dict) -> str:
+    low, high = s["ci95"]
+    per_seed = s["episodes"] // s["seeds"]
+    return f"{s['mean']:.0%} ± {s['std']:.0%} [{low:.0%}–{high:.0%}] ({s['seeds']}×{per_seed})"
+
+
+def _protocol(cfg: ExperimentConfig) -> list[str]:
+    e, arms = cfg.eval, {arm for runs in cfg.tasks for arm in runs.arms}
+    lines = []
+    for label, names, training in (
+        ("hop arms", [a for a in ARMS if a not in BASELINE_ARMS], cfg.bc),
+        ("baselines", BASELINE_ARMS, cfg.baseline),
+    ):
+        used = [a for a in names if a in arms]
+        if used:
+            budget = f"{training.steps} steps at batch {training.batch_size}"
+            steps = training.checkpoint_steps()
+            lines.append(f"- {label} ({', '.join(used)}): {budget}, checkpoints at {steps}")
+    if e.validation_episodes:
+        lines.append(
+            f"- every checkpoint scored on {e.validation_episodes} validation episodes (seeds from "
+            f"{e.validation_seed}); the tested one: {_SELECTION_RULE}"
+        )
+    else:
+        lines.append("- no validation: the final checkpoint is tested")
+    lines.append(f"- test: {e.n_episodes} episodes per run (seeds from {e.seed}, the same for every arm)")
+    return lines
+
+
+def markdown(cfg: ExperimentConfig, results: dict) -> str:
+    d = cfg.diffusion
     lines = [
         f"# HOP BC experiment — scale `{cfg.scale}`",
         "",
-        f"Success rate over {cfg.eval.n_episodes} evaluation episodes per run (seeds from {cfg.eval.seed}), "
-        f"mean ± std over training seeds; every arm trains {cfg.bc.steps} steps at batch {cfg.bc.batch_size} "
-        f"on the same demos."
-        + (
-            f" Diffusion: LeRobot's, down_dims {cfg.diffusion.down_dims}, "
-            f"{cfg.diffusion.noise_scheduler_type} {cfg.diffusion.num_inference_steps} steps."
-            if any(arm in runs.arms for runs in cfg.tasks for arm in ("diffusion", "diffusion_depth"))
-            else ""
-        )
-        + (
-            " Depth arms (observation `depth`) see the task's 128×128 depth image instead of the object "
-            "point cloud: HOP's depth CNN (hop_depth_pretrained: the prior pretrained on the depth corpus), "
-            "diffusion's ResNet-18 from scratch at {}×{}.".format(*cfg.diffusion.resize_shape)
-            if any(arm in DEPTH_ARMS for runs in cfg.tasks for arm in runs.arms)
-            else ""
-        ),
+        *_protocol(cfg),
+        f"- diffusion: LeRobot's, down_dims {d.down_dims}, {d.noise_scheduler_type} {d.num_inference_steps} "
+        f"steps, horizon {d.horizon}, {d.n_action_steps} actions per query; ACT: LeRobot's, dim_model "
+        f"{cfg.act.dim_model}, feed-forward {cfg.act.dim_feedforward}, chunk {cfg.act.chunk_size}, "
+        f"{cfg.act.n_action_steps} actions per query; both see the flattened point cloud as "
+        "environment_state, normalised",
         "",
-        "Each cell: mean ± std over the seeds, with their number in brackets.",
+        "Each cell: success of the tested checkpoint, mean ± std over seeds, [Wilson 95 % interval of the "
+        "episodes pooled over seeds] (seeds × episodes).",
         "",
         "| task | arm | observation | demos | " + " | ".join(CONDITIONS) + " |",
         "|---|---|---|---|" + "---|" * len(CONDITIONS),
     ]
     rows: dict[tuple, dict[str, str]] = defaultdict(dict)
-    for (task, arm, demos, condition), s in summary.items():
-        rows[(task, arm, demos)][condition] = f"{s['mean']:.0%} ± {s['std']:.0%} ({s['seeds']})"
+    for (task, arm, demos, condition), s in summarise(results["runs"]).items():
+        rows[(task, arm, demos)][condition] = _cell(s)
     for (task, arm, demos), cells in rows.items():
         conditions = " | ".join(cells.get(c, "–") for c in CONDITIONS)
         lines.append(f"| {task} | {arm} | {observation_of(arm)} | {demos} | {conditions} |")
+    if results["equal_budget"]:
+        step = cfg.eval.equal_budget_step
+        lines += ["", f"Equal budget: every arm's checkpoint at step {step}, nominal.", ""]
+        lines += ["| task | arm | demos | success |", "|---|---|---|---|"]
+        for (task, arm, demos, _), s in summarise(results["equal_budget"]).items():
+            lines.append(f"| {task} | {arm} | {demos} | {_cell(s)} |")
+    if results["paired"]:
+        lines += ["", "Paired tests (same seeds, same test episodes): McNemar's exact test, two-sided.", ""]
+        lines += [
+            "| task | demos | condition | arm | pairs | only hop_pretrained won | only the arm won | p |"
+        ]
+        lines += ["|---|---|---|---|---|---|---|---|"]
+        for t in results["paired"]:
+            lines.append(
+                f"| {t['task']} | {t['num_demos']} | {t['condition']} | {t['arm']} | {t['pairs']} | "
+                f"{t['reference_only']} | {t['arm_only']} | {t['p_value']:.2g} |"
+            )
     return "\n".join(lines) + "\n"
 
 
@@ -158,28 +307,70 @@ def _plot_conditions(ax, summary: dict[tuple, dict], task: str) -> None:
     ax.legend(fontsize=8)
 
 
-def plot(cfg: ExperimentConfig, entries: list[dict], runs: list[Run], out: Path) -> list[Path]:
-    """success_vs_demos.png, conditions.png (per task) and loss_curves.png, from what exists so far."""
+def _plot_success_vs_steps(ax, validation: list[dict], task: str, demos: int) -> None:
+    """Validation success of every checkpoint, mean over seeds (band: min to max)."""
+    for arm in ARMS:
+        by_step: dict[int, list[float]] = defaultdict(list)
+        for v in validation:
+            if (v["task"], v["num_demos"], v["arm"]) == (task, demos, arm):
+                by_step[v["step"]].append(v["success_rate"])
+        if not by_step:
+            continue
+        steps = sorted(by_step)
+        rates = [by_step[s] for s in steps]
+        seeds = max(len(r) for r in rates)
+        line = ax.plot(
+            steps,
+            [np.mean(r) for r in rates],
+            "--" if arm in DEPTH_ARMS else "-",
+            marker="o",
+            markersize=3,
+            label=f"{arm} ({seeds} seeds)",
+        )
+        ax.fill_between(
+            steps, [min(r) for r in rates], [max(r) for r in rates], color=line[0].get_color(), alpha=0.15
+        )
+    ax.set(
+        title=f"{task}, {demos} demos",
+        xlabel="training step",
+        ylabel="validation success",
+        ylim=(-0.05, 1.05),
+    )
+    ax.legend(fontsize=7)
+
+
+def _figure(cells: list, draw, out: Path, width: float = 5) -> Path:
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(cells), figsize=(width * len(cells), 4), squeeze=False)
+    for ax, cell in zip(axes[0], cells, strict=True):
+        draw(ax, *cell)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def plot(cfg: ExperimentConfig, results: dict, runs: list[Run], out: Path) -> list[Path]:
+    """success_vs_steps.png (validation curves), success_vs_demos.png and conditions.png (per task)
+    and loss_curves.png, from what exists so far."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    summary = summarise(entries)
-    tasks = sorted({e["task"] for e in entries})
+    summary = summarise(results["runs"])
+    tasks = sorted({e["task"] for e in results["runs"]})
     written = []
+    curves_of = sorted({(v["task"], v["num_demos"]) for v in results["validation"]})
+    if curves_of:
+        cells = [(results["validation"], task, demos) for task, demos in curves_of]
+        written.append(_figure(cells, _plot_success_vs_steps, out / "success_vs_steps.png", width=6))
     for name, draw in (("success_vs_demos", _plot_success_vs_demos), ("conditions", _plot_conditions)):
-        if not tasks:
-            break
-        fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks), 4), squeeze=False)
-        for ax, task in zip(axes[0], tasks, strict=True):
-            draw(ax, summary, task)
-        fig.tight_layout()
-        written.append(out / f"{name}.png")
-        fig.savefig(written[-1], dpi=120)
-        plt.close(fig)
+        if tasks:
+            written.append(_figure([(summary, task) for task in tasks], draw, out / f"{name}.png"))
 
-    curves = [(run, loss_curve(run.train.log, cfg.bc.log_freq)) for run in runs]
+    curves = [(run, loss_curve(run.train.log, cfg.training(run.arm).log_freq)) for run in runs]
     curves = [(run, curve) for run, curve in curves if curve]
     if curves:
         fig, ax = plt.subplots(figsize=(6, 4))
@@ -191,8 +382,14 @@ def plot(cfg: ExperimentConfig, entries: list[dict], runs: list[Run], out: Path)
             key = (run.arm, run.task)
             label = None if key in labelled else f"{run.arm}, {run.task}"
             labelled.add(key)
-            ax.plot(steps, losses, styles.get(run.task, "-"), color=f"C{_arm_order(run.arm)}", alpha=0.7,
-                    label=label)  # fmt: skip
+            ax.plot(
+                steps,
+                losses,
+                styles.get(run.task, "-"),
+                color=f"C{_arm_order(run.arm)}",
+                alpha=0.7,
+                label=label,
+            )
         ax.set(xlabel="BC training step", ylabel="training loss (each policy's own)", yscale="log")
         ax.legend(fontsize=8)
         fig.tight_layout()
@@ -205,26 +402,15 @@ def plot(cfg: ExperimentConfig, entries: list[dict], runs: list[Run], out: Path)
 def write_report(cfg: ExperimentConfig, runs: list[Run]) -> dict:
     out = cfg.output_dir
     out.mkdir(parents=True, exist_ok=True)
-    entries = collect(cfg, runs)
-    summary = summarise(entries)
-    results = {
-        "scale": cfg.scale,
-        "runs": entries,
-        "summary": [
-            {
-                "task": k[0],
-                "arm": k[1],
-                "observation": observation_of(k[1]),
-                "num_demos": k[2],
-                "condition": k[3],
-                **v,
-            }
-            for k, v in summary.items()
-        ],
-    }
+    results: dict = {"scale": cfg.scale, **collect(cfg, runs)}
+    results["paired"] = paired_tests(results["runs"])
+    results["summary"] = [
+        {"task": task, "arm": arm, "observation": observation_of(arm), "num_demos": n, "condition": c, **v}
+        for (task, arm, n, c), v in summarise(results["runs"]).items()
+    ]
     (out / "results.json").write_text(json.dumps(results, indent=2))
-    (out / "results.md").write_text(markdown(cfg, entries))
-    written = [out / "results.json", out / "results.md", *plot(cfg, entries, runs, out)]
+    (out / "results.md").write_text(markdown(cfg, results))
+    written = [out / "results.json", out / "results.md", *plot(cfg, results, runs, out)]
     if cfg.publish_dir is not None:
         cfg.publish_dir.mkdir(parents=True, exist_ok=True)
         for path in written:

@@ -33,6 +33,10 @@ class Unit:
     workdir: Path  # the unit's output directory
     needs: tuple[Unit, ...] = ()  # units whose outputs this one reads
     resumes: bool = False  # the command continues an interrupted run of itself
+    # else, once `resume_marker` exists (e.g. lerobot-train's last checkpoint), an interrupted run is
+    # continued by `resume_command` (e.g. lerobot-train --resume=true) instead of being cleared
+    resume_command: list[str] | None = None
+    resume_marker: Path | None = None
     ok_exit_codes: tuple[int, ...] = (0,)
     env: dict[str, str] = field(default_factory=dict)
 
@@ -98,15 +102,20 @@ def start_unit(unit: Unit, env: dict[str, str] | None = None) -> Outcome | Runni
     if unit.done.exists():  # the other process finished it just before we took the lock
         lock.close()
         return Outcome(unit, "done")
+    command, log_mode = unit.command, "w"
     if unit.workdir.exists() and not unit.resumes:
-        console.print(f"[yellow]clearing an interrupted run: {unit.workdir}[/]")
-        shutil.rmtree(unit.workdir)
-    console.print(f"[bold]{unit.name}[/]\n[dim]$ {shlex.join(unit.command)}[/]")
-    with unit.log.open("w") as log:
-        log.write(f"$ {shlex.join(unit.command)}\n")
+        if unit.resume_command and unit.resume_marker is not None and unit.resume_marker.exists():
+            console.print(f"[yellow]resuming an interrupted run: {unit.workdir}[/]")
+            command, log_mode = unit.resume_command, "a"
+        else:
+            console.print(f"[yellow]clearing an interrupted run: {unit.workdir}[/]")
+            shutil.rmtree(unit.workdir)
+    console.print(f"[bold]{unit.name}[/]\n[dim]$ {shlex.join(command)}[/]")
+    with unit.log.open(log_mode) as log:
+        log.write(f"$ {shlex.join(command)}\n")
         log.flush()
         env = {**os.environ, **(env or {}), **unit.env}
-        process = subprocess.Popen(unit.command, stdout=log, stderr=subprocess.STDOUT, env=env)
+        process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env)
     return Running(unit, process, lock)
 
 

@@ -1,29 +1,39 @@
-# The README's headline results on a 2-core CPU, sized to ~4 h with `jobs: 2` (measured unit times:
-# BC ~1000 s, an evaluation 100-400 s, the two priors ~1 h between them): grasp & lift with all four
-# arms x 3 seeds x 3 conditions at 50 demos, and the two hop arms on the other tasks (seed 0).
-# `cpu_full` adds the 10-demo runs, diffusion on the other tasks and the depth setting, in the same
-# unit folders (a superset: what this scale ran is never rerun there).
+# The README's headline comparison on a 2-core CPU, by the paper's protocol: every arm saves a
+# checkpoint every 1000 steps, each is scored on 10 validation episodes (their own seeds), and the
+# best (`lerobot_hop.experiment.select`) is tested on 50 episodes. Budgets: the hop arms 9000 steps
+# (the paper's), diffusion and ACT 20,000 (the paper saw diffusion plateau by 15,000), each with its
+# own optimiser and schedule. Listed in the order it runs: grasp & lift at 50 demos (every arm,
+# 3 seeds), then at 10 demos, then the other tasks; each run's other conditions and its
+# equal-budget test (every arm at step 9000) follow the whole grid. Runs in parts: finished units
+# are cached, an interrupted training run resumes from its last checkpoint.
 scale: cpu
 jobs: 2
 output_dir: outputs/experiment/cpu
 publish_dir: results/cpu
 corpus: {num_clips: 64, attempts: 16, chunk_size: 4}
 pretrain: {steps: 4000, batch_size: 64, log_freq: 100, lr: 3.0e-4, scheduler: cosine}
-bc: {steps: 2000, batch_size: 64, log_freq: 100, lr: 3.0e-4, scheduler: cosine}
-eval: {n_episodes: 20, batch_size: 1, render_size: 128}
+bc: {steps: 9000, batch_size: 64, save_freq: 1000, log_freq: 100, lr: 3.0e-4, scheduler: cosine}
+baseline: {steps: 20000, batch_size: 64, save_freq: 1000, log_freq: 100}
+eval: {n_episodes: 50, batch_size: 1, render_size: 128, filmed_episodes: 3, validation_episodes: 10,
+       equal_budget_step: 9000}
 tasks:
   - task: hop_grasp_lift
     num_demos: [50]
     seeds: [0, 1, 2]
-    arms: [hop_pretrained, hop_scratch, hand_only_pretrained, diffusion]
+    arms: [hop_pretrained, hop_scratch, hand_only_pretrained, diffusion, act]
     conditions: [nominal, disturbance, held_out]
+  - task: hop_grasp_lift
+    num_demos: [10]
+    seeds: [0, 1, 2]
+    arms: [hop_pretrained, hop_scratch, hand_only_pretrained, diffusion, act]
+    conditions: [nominal]
   - task: hop_lift_throw
     num_demos: [50]
     seeds: [0]
-    arms: [hop_pretrained, hop_scratch]
+    arms: [hop_pretrained, hop_scratch, diffusion, act]
     conditions: [nominal]
   - task: hop_open_cabinet
     num_demos: [50]
     seeds: [0]
-    arms: [hop_pretrained, hop_scratch]
+    arms: [hop_pretrained, hop_scratch, diffusion, act]
     conditions: [nominal]

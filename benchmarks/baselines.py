@@ -1,0 +1,84 @@
+"""Training speed of the BC arms as the `cpu` experiment runs them, fp32 beside LeRobot's `--policy.use_amp`.
+
+Each row runs the arm's exact lerobot-train command from the experiment plan (`--scale=cpu`), cut to
+`--steps`, on scripted-expert grasp & lift demos recorded for it, in a fresh process: s/step is the
+median of lerobot-train's logged step_s after its first window (wall time: run it on an idle
+machine, or beside one experiment job with --threads 1 as the grid runs). use_amp autocasts to bf16
+on a CPU; the loss columns say whether its curve follows fp32's (same seed, same batches).
+
+    .venv/bin/python benchmarks/baselines.py --json results/bench/baselines.json
+"""
+
+import argparse
+import json
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from lerobot_hop.experiment.__main__ import parse
+from lerobot_hop.experiment.plan import ENV, bc_unit, demos_unit
+
+STEP = re.compile(r"\bstep:\S+ .*?\bloss:([0-9.eE+-]+).*?\bstep_s:([0-9.]+)")
+ARMS = ("hop_scratch", "diffusion", "act")
+
+
+def train(command: list[str], env: dict[str, str], log: Path) -> tuple[float, list[float]]:
+    """(median s/step after the first log window, logged losses) of one lerobot-train run."""
+    with log.open("w") as out:
+        subprocess.run(command, stdout=out, stderr=subprocess.STDOUT, env=env, check=True)
+    rows = [(float(loss), float(step_s)) for loss, step_s in STEP.findall(log.read_text())]
+    return statistics.median(s for _, s in rows[1:] or rows), [loss for loss, _ in rows]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--steps", type=int, default=60)
+    parser.add_argument("--log-freq", type=int, default=10)
+    parser.add_argument("--threads", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--arms", nargs="+", default=list(ARMS))
+    parser.add_argument("--json", type=Path)
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = parse(["--scale=cpu", f"--output_dir={tmp}"])
+        cfg.bc.steps = cfg.baseline.steps = args.steps
+        cfg.bc.log_freq = cfg.baseline.log_freq = args.log_freq
+        cfg.bc.save_freq = cfg.baseline.save_freq = None
+        runs = next(t for t in cfg.tasks if t.task == "hop_grasp_lift")
+        demos = demos_unit(cfg, runs.task, 10, 0)
+        threads = str(args.threads)
+        env = {**os.environ, **ENV, "OMP_NUM_THREADS": threads, "MKL_NUM_THREADS": threads}
+        subprocess.run(demos.command, env=env, check=True, capture_output=True)
+        rows = []
+        for arm in args.arms:
+            for amp in (False, True):
+                unit = bc_unit(cfg, runs, arm, 10, 0, demos, priors={})
+                out = Path(tmp) / f"{arm}_{'amp' if amp else 'fp32'}"
+                command = [
+                    a if not a.startswith("--output_dir=") else f"--output_dir={out}" for a in unit.command
+                ]
+                command += ["--trackio.enable=false", f"--policy.use_amp={str(amp).lower()}"]
+                seconds, losses = train(command, env, Path(tmp) / f"{out.name}.log")
+                rows.append({"arm": arm, "use_amp": amp, "s_per_step": seconds, "losses": losses})
+    for row in rows:
+        fp32 = next(r for r in rows if r["arm"] == row["arm"] and not r["use_amp"])
+        row["speedup_vs_fp32"] = fp32["s_per_step"] / row["s_per_step"]
+        pairs = list(zip(row["losses"], fp32["losses"], strict=False))
+        row["max_loss_rel_diff_vs_fp32"] = max(abs(a - b) / abs(b) for a, b in pairs) if pairs else None
+    print(f"{'arm':<12} {'use_amp':<8} {'s/step':>7} {'speed-up':>9} {'loss Δ vs fp32':>15}  losses")
+    for r in rows:
+        losses = " ".join(f"{x:.3g}" for x in r["losses"])
+        print(f"{r['arm']:<12} {r['use_amp']!s:<8} {r['s_per_step']:7.3f} {r['speedup_vs_fp32']:8.2f}x "
+              f"{r['max_loss_rel_diff_vs_fp32']:14.1%}  {losses}")  # fmt: skip
+    report = {"threads": args.threads, "steps": args.steps, "batch_size": cfg.bc.batch_size, "rows": rows}
+    print(json.dumps(report))
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(report, indent=2))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
