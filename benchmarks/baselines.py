@@ -1,10 +1,12 @@
-"""Training speed of the BC arms as the `cpu` experiment runs them, fp32 beside LeRobot's `--policy.use_amp`.
+"""Training speed of the BC arms as the `cpu` experiment runs them, fp32 beside LeRobot's bf16 switch.
 
 Each row runs the arm's exact lerobot-train command from the experiment plan (`--scale=cpu`), cut to
 `--steps`, on scripted-expert grasp & lift demos recorded for it, in a fresh process: s/step is the
 median of lerobot-train's logged step_s after its first window (wall time: run it on an idle
-machine, or beside one experiment job with --threads 1 as the grid runs). use_amp autocasts to bf16
-on a CPU; the loss columns say whether its curve follows fp32's (same seed, same batches).
+machine, or beside one experiment job with --threads 1 as the grid runs). The switch is the running
+LeRobot's: `--accelerator.mixed_precision=bf16` on 0.7 (its lerobot-train reads `--policy.use_amp`
+no more), `--policy.use_amp=true` on 0.6 (a bf16 autocast on a CPU); the loss columns say whether
+its curve follows fp32's (same seed, same batches).
 
     .venv/bin/python benchmarks/baselines.py --json results/bench/baselines.json
 """
@@ -17,6 +19,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+from importlib.util import find_spec
 from pathlib import Path
 
 from lerobot_hop.experiment.__main__ import parse
@@ -24,6 +27,12 @@ from lerobot_hop.experiment.plan import ENV, bc_unit, demos_unit
 
 STEP = re.compile(r"\bstep:\S+ .*?\bloss:([0-9.eE+-]+).*?\bstep_s:([0-9.]+)")
 ARMS = ("hop_scratch", "diffusion", "act")
+# LeRobot's mixed-precision training switch: 0.7 moved it to the accelerate config
+BF16 = (
+    ["--accelerator.mixed_precision=bf16"]
+    if find_spec("lerobot.configs.accelerator")
+    else ["--policy.use_amp=true"]
+)
 
 
 def train(command: list[str], env: dict[str, str], log: Path) -> tuple[float, list[float]]:
@@ -60,20 +69,26 @@ def main() -> None:
                 command = [
                     a if not a.startswith("--output_dir=") else f"--output_dir={out}" for a in unit.command
                 ]
-                command += ["--trackio.enable=false", f"--policy.use_amp={str(amp).lower()}"]
+                command += ["--trackio.enable=false", *(BF16 if amp else [])]
                 seconds, losses = train(command, env, Path(tmp) / f"{out.name}.log")
-                rows.append({"arm": arm, "use_amp": amp, "s_per_step": seconds, "losses": losses})
+                rows.append({"arm": arm, "bf16": amp, "s_per_step": seconds, "losses": losses})
     for row in rows:
-        fp32 = next(r for r in rows if r["arm"] == row["arm"] and not r["use_amp"])
+        fp32 = next(r for r in rows if r["arm"] == row["arm"] and not r["bf16"])
         row["speedup_vs_fp32"] = fp32["s_per_step"] / row["s_per_step"]
         pairs = list(zip(row["losses"], fp32["losses"], strict=False))
         row["max_loss_rel_diff_vs_fp32"] = max(abs(a - b) / abs(b) for a, b in pairs) if pairs else None
-    print(f"{'arm':<12} {'use_amp':<8} {'s/step':>7} {'speed-up':>9} {'loss Δ vs fp32':>15}  losses")
+    print(f"{'arm':<12} {'bf16':<8} {'s/step':>7} {'speed-up':>9} {'loss Δ vs fp32':>15}  losses")
     for r in rows:
         losses = " ".join(f"{x:.3g}" for x in r["losses"])
-        print(f"{r['arm']:<12} {r['use_amp']!s:<8} {r['s_per_step']:7.3f} {r['speedup_vs_fp32']:8.2f}x "
+        print(f"{r['arm']:<12} {r['bf16']!s:<8} {r['s_per_step']:7.3f} {r['speedup_vs_fp32']:8.2f}x "
               f"{r['max_loss_rel_diff_vs_fp32']:14.1%}  {losses}")  # fmt: skip
-    report = {"threads": args.threads, "steps": args.steps, "batch_size": cfg.bc.batch_size, "rows": rows}
+    report = {
+        "bf16_flags": BF16,
+        "threads": args.threads,
+        "steps": args.steps,
+        "batch_size": cfg.bc.batch_size,
+        "rows": rows,
+    }
     print(json.dumps(report))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)

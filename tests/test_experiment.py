@@ -280,7 +280,7 @@ def test_demo_seeds_never_overlap_evaluation_seeds(tmp_path):
     validated = set(range(cfg.eval.validation_seed, cfg.eval.validation_seed + cfg.eval.validation_episodes))
     for unit in units:
         if unit.name.startswith("demos"):
-            start, demos = int(flag(unit.command, "seed")), int(flag(unit.command, "num-demos"))
+            start, demos = int(flag(unit.command, "seed")), int(flag(unit.command, "num_demos"))
             recorded = range(start, start + 3 * demos)  # record's default attempt budget
             assert not set(recorded) & evaluated, unit.name
             assert not set(recorded) & validated, unit.name
@@ -338,7 +338,7 @@ def test_depth_arms_train_and_evaluate_on_depth_units_of_their_own(tmp_path):
         assert run.observation == ("depth" if depth else "pointcloud")
         demos = next(u for u in run.train.needs if u.name.startswith("demos"))
         assert demos.workdir.name.startswith("depth_") == depth
-        assert ("--obs-type=pointcloud_pixels" in demos.command) == depth
+        assert ("--env.obs_type=pointcloud_pixels" in demos.command) == depth
         for unit in run.evals.values():
             assert ("--env.obs_type=pointcloud_pixels" in unit.command) == depth
     # depth and point-cloud demos of a cell record the same episodes

@@ -1,15 +1,16 @@
 """Record N successful scripted-expert demos of a task into a LeRobotDataset (the BC finetuning data).
 
-    python -m lerobot_hop.envs.record --env-type hop_grasp_lift --num-demos 15 --root data/gl_demos
+    hop-record --env.type=hop_grasp_lift --num_demos=15 --root=data/gl_demos
 
 Episodes are written only if the expert succeeded, so the dataset holds exactly N successful demos
-with the pretraining dataset's features (`lerobot_hop.features.dataset_features`). With
-`--obs-type pointcloud_pixels` each frame also holds the env's depth image (`pixels`) under
+with the pretraining dataset's features (`lerobot_hop.features.dataset_features`). `--env` is the
+task's LeRobot env config, so any of its fields applies (`--env.object_set=heldout`, ...). With
+`--env.obs_type=pointcloud_pixels` each frame also holds the env's depth image (`pixels`) under
 `observation.image`, stored as the depth corpus of `hop-retarget --retarget.depth=true` stores it
 (1-channel 8-bit PNG, one-channel stats). It appears at `--root` only when complete; an
 interrupted run leaves nothing there and can simply be rerun.
 
-`--action-noise SIGMA` records DART-style demos (Laskey et al., 2017): the env executes the expert's
+`--action_noise=SIGMA` records DART-style demos (Laskey et al., 2017): the env executes the expert's
 arm-joint targets plus Gaussian noise (SIGMA rad per joint and step), the dataset keeps the expert's
 own targets. The expert plans from its commands, not the perturbed joints, so its labels are what
 it would have done, and the policy sees states off the nominal path labelled with the way back.
@@ -17,14 +18,15 @@ it would have done, and the policy sees states off the nominal path labelled wit
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import draccus
 import gymnasium as gym
 import numpy as np
 import pandas as pd
+from lerobot.envs.configs import EnvConfig
 from tqdm import tqdm
 
 from lerobot_hop.datasets.export import (
@@ -35,8 +37,7 @@ from lerobot_hop.datasets.export import (
     save_card,
     staged_directory,
 )
-from lerobot_hop.envs.base import OBS_TYPES
-from lerobot_hop.envs.configs import EPISODE_LENGTH, GYM_TASKS, PIXELS, gym_id
+from lerobot_hop.envs.configs import EPISODE_LENGTH, GYM_TASKS, PIXELS, HopEnvConfig, HopGraspLiftEnv, gym_id
 from lerobot_hop.envs.experts import GraspLiftExpert, LiftThrowExpert, OpenCabinetExpert, ScriptedExpert
 from lerobot_hop.features import (
     ACTION,
@@ -183,46 +184,40 @@ def record_demos(
     return LeRobotDataset(repo_id, root=root)
 
 
+@dataclass
+class RecordConfig:
+    root: Path  # the dataset directory: must not exist; written only when complete
+    env: EnvConfig = field(default_factory=HopGraspLiftEnv)  # --env.type=<a hop task> and its fields
+    num_demos: int = 15
+    repo_id: str | None = None
+    seed: int = 0  # attempt k runs from seed + k
+    max_attempts: int | None = None  # default: 3 x num_demos
+    action_noise: float = 0.0  # DART demos: std (rad) of the noise on the executed arm-joint targets
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.env, HopEnvConfig):
+            raise ValueError(
+                f"--env.type={self.env.type} has no scripted expert; choose from {sorted(GYM_TASKS)}"
+            )
+
+
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--env-type", choices=sorted(GYM_TASKS), required=True)
-    parser.add_argument("--num-demos", type=int, default=15)
-    parser.add_argument(
-        "--root",
-        type=Path,
-        required=True,
-        help="dataset directory (must not exist; written only when complete)",
-    )
-    parser.add_argument("--repo-id", default=None)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--max-attempts", type=int, default=None)
-    parser.add_argument("--object-set", default=None, help="grasp/throw tasks: train or heldout")
-    parser.add_argument(
-        "--obs-type",
-        choices=OBS_TYPES,
-        default="pointcloud",
-        help="pointcloud_pixels also records the env's depth image as observation.image",
-    )
-    parser.add_argument(
-        "--action-noise",
-        type=float,
-        default=0.0,
-        help="DART demos: std (rad) of the Gaussian noise added to the executed arm-joint targets",
-    )
-    args = parser.parse_args(argv)
-    kwargs = {} if args.object_set is None else {"object_set": args.object_set}
+    cfg = draccus.parse(RecordConfig, args=argv)
+    env_kwargs = dict(cfg.env.gym_kwargs)
+    episode_length, obs_type = env_kwargs.pop("max_episode_steps"), env_kwargs.pop("obs_type")
     dataset = record_demos(
-        args.env_type,
-        args.num_demos,
-        args.root,
-        args.repo_id,
-        args.seed,
-        args.max_attempts,
-        obs_type=args.obs_type,
-        action_noise=args.action_noise,
-        **kwargs,
+        cfg.env.type,
+        cfg.num_demos,
+        cfg.root,
+        cfg.repo_id,
+        cfg.seed,
+        cfg.max_attempts,
+        episode_length=episode_length,
+        obs_type=obs_type,
+        action_noise=cfg.action_noise,
+        **env_kwargs,
     )
-    print(f"wrote {dataset.num_episodes} episodes, {dataset.num_frames} frames to {args.root}")
+    print(f"wrote {dataset.num_episodes} episodes, {dataset.num_frames} frames to {cfg.root}")
 
 
 if __name__ == "__main__":

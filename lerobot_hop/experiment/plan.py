@@ -158,12 +158,12 @@ def demos_unit(
     depth = observation == "depth"
     out = cfg.output_dir / "demos" / task / f"{'depth_' if depth else ''}n{num_demos}_s{seed}"
     command = [
-        sys.executable, "-m", "lerobot_hop.envs.record", f"--env-type={task}", f"--num-demos={num_demos}",
-        f"--root={out}", f"--repo-id={demos_repo_id(task, num_demos, seed, observation)}",
+        sys.executable, "-m", "lerobot_hop.envs.record", f"--env.type={task}", f"--num_demos={num_demos}",
+        f"--root={out}", f"--repo_id={demos_repo_id(task, num_demos, seed, observation)}",
         f"--seed={DEMO_SEED_STRIDE * (seed + 1)}",
     ]  # fmt: skip
     if depth:
-        command.append("--obs-type=pointcloud_pixels")
+        command.append("--env.obs_type=pointcloud_pixels")
     name = f"demos {task}{' depth' if depth else ''} n{num_demos} s{seed}"
     return Unit(name, command, out, env=ENV)
 

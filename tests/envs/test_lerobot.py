@@ -175,7 +175,7 @@ def test_record_demos_writes_successful_episodes(tmp_path):
     from lerobot_hop.envs.record import main
 
     root = tmp_path / "demos"
-    main(["--env-type", "hop_open_cabinet", "--num-demos", "2", "--root", str(root), "--max-attempts", "4"])
+    main(["--env.type=hop_open_cabinet", "--num_demos=2", f"--root={root}", "--max_attempts=4"])
     dataset = LeRobotDataset("local/hop_open_cabinet_demos", root=root)
     assert dataset.num_episodes == 2
     assert dataset.meta.robot_type == "xarm7_allegro_right" and dataset.fps == 20
@@ -215,7 +215,7 @@ def test_record_demos_leaves_nothing_at_root_when_it_fails(tmp_path):
 
 @requires_gl
 def test_record_demos_with_depth_stores_the_envs_depth_image_as_the_corpus_does(tmp_path):
-    """--obs-type pointcloud_pixels: the env's `pixels` under observation.image, with the depth
+    """--env.obs_type=pointcloud_pixels: the env's `pixels` under observation.image, with the depth
     corpus's feature spec and one-channel stats, frame for frame the depth the env rendered."""
     from lerobot.datasets.io_utils import load_stats
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
@@ -224,8 +224,8 @@ def test_record_demos_with_depth_stores_the_envs_depth_image_as_the_corpus_does(
     from lerobot_hop.features import DEPTH_IMAGE
 
     root = tmp_path / "demos"
-    main(["--env-type", "hop_open_cabinet", "--num-demos", "1", "--root", str(root), "--max-attempts", "2",
-          "--obs-type", "pointcloud_pixels", "--repo-id", "local/depth_demos"])  # fmt: skip
+    main(["--env.type=hop_open_cabinet", "--num_demos=1", f"--root={root}", "--max_attempts=2",
+          "--env.obs_type=pointcloud_pixels", "--repo_id=local/depth_demos"])  # fmt: skip
     dataset = LeRobotDataset("local/depth_demos", root=root)
     expected = dataset_features(depth_size=128)
     assert set(dataset.features) >= set(expected)
