@@ -24,9 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
+from lerobot_hop.constants import CONTROL_FPS
 from lerobot_hop.datasets.synthetic import generate_clip
 from lerobot_hop.envs.base import DEPTH_RANGE
-from lerobot_hop.features import DEPTH_IMAGE, FPS, STATE
+from lerobot_hop.features import DEPTH_IMAGE, STATE
 from lerobot_hop.retarget.attempt import ClipRetargeter, RetargetConfig, prepare_clip
 from lerobot_hop.retarget.randomize import attempt_seed
 
@@ -57,7 +58,9 @@ def write(root: Path, sequences: list[np.ndarray], kind: str) -> None:
     if kind == "depth_map_mm":
         feature["info"] = {"is_depth_map": True}
     features = {DEPTH_IMAGE: feature, STATE: {"dtype": "float32", "shape": (1,), "names": None}}
-    dataset = LeRobotDataset.create("local/depth_bench", FPS, features, root=root, use_videos=kind == "video")
+    dataset = LeRobotDataset.create(
+        "local/depth_bench", CONTROL_FPS, features, root=root, use_videos=kind == "video"
+    )
     near, far = DEPTH_RANGE
     for levels in sequences:
         for level in levels:
@@ -93,7 +96,7 @@ def measure(root: Path, sequences: list[np.ndarray], kind: str, windows: int) ->
     for i in picks:
         single[int(i)]
     frames_per_s = len(picks) / (time.perf_counter() - start)
-    window = [k / FPS for k in range(-15, 1)]
+    window = [k / CONTROL_FPS for k in range(-15, 1)]
     windowed = LeRobotDataset("local/depth_bench", root=root, delta_timestamps={DEPTH_IMAGE: window})
     start = time.perf_counter()
     for i in rng.integers(0, frames, windows):

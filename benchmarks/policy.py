@@ -44,12 +44,13 @@ from lerobot.datasets.factory import resolve_delta_timestamps
 from lerobot.policies.factory import make_pre_post_processors
 from packaging.version import Version
 
+from lerobot_hop.constants import CONTROL_FPS
 from lerobot_hop.datasets.export import depth_frame
 from lerobot_hop.policies.hop import fast_reader
 from lerobot_hop.policies.hop.configuration_hop import HOPConfig
 from lerobot_hop.policies.hop.modeling_hop import HOPPolicy, PointNetEncoder
 
-STATE_DIM, N_POINTS, FPS = 23, 100, 20
+STATE_DIM, N_POINTS = 23, 100
 REPO_ID = "bench/hop"
 DEPTH_SIZE = 128
 ROOT = Path(__file__).resolve().parents[1]
@@ -70,7 +71,7 @@ def write_dataset(root: Path, episodes: int = 8, length: int = 100, depth: bool 
     if depth:
         shape, names = (DEPTH_SIZE, DEPTH_SIZE, 1), ["height", "width", "channels"]
         features["observation.image"] = {"dtype": "image", "shape": shape, "names": names}
-    dataset = LeRobotDataset.create(repo_id=REPO_ID, fps=FPS, features=features, root=root, use_videos=False)
+    dataset = LeRobotDataset.create(REPO_ID, CONTROL_FPS, features=features, root=root, use_videos=False)
     for _ in range(episodes):
         joints = np.cumsum(rng.normal(scale=0.02, size=(length + 1, STATE_DIM)), axis=0).astype(np.float32)
         points = (rng.normal(scale=0.03, size=(N_POINTS, 3)) + np.array([0.6, 0.0, 0.1])).astype(np.float32)

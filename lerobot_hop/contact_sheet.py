@@ -14,7 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from lerobot_hop.features import FPS
+from lerobot_hop.constants import CONTROL_FPS
 
 
 def contact_sheet(rows: dict[str, list[np.ndarray]], path: Path, instants: int = 5) -> None:
@@ -24,7 +24,7 @@ def contact_sheet(rows: dict[str, list[np.ndarray]], path: Path, instants: int =
         steps = np.linspace(0, len(frames) - 1, instants).round().astype(int)
         for ax, step in zip(row, steps, strict=True):
             ax.imshow(frames[step])
-            ax.set_title(f"t = {step / FPS:.1f} s", fontsize=7)
+            ax.set_title(f"t = {step / CONTROL_FPS:.1f} s", fontsize=7)
             ax.axis("off")
         row[0].text(-0.05, 0.5, label, transform=row[0].transAxes, ha="right", va="center", fontsize=8)
     fig.tight_layout()

@@ -7,9 +7,8 @@ human clips finetunes on task demos without any remapping, and the envs' observa
 
 from __future__ import annotations
 
-from lerobot_hop.robot.model import CONTROL_FPS, JOINT_NAMES, NUM_JOINTS, ROBOT_TYPE
+from lerobot_hop.robot.model import JOINT_NAMES, NUM_JOINTS, ROBOT_TYPE
 
-FPS = CONTROL_FPS
 NUM_POINTS = 100  # object-surface points per frame (HOP: 100, raw xyz in the robot base frame)
 CONTEXT_STEPS = 16  # HOP's history length
 
@@ -55,7 +54,6 @@ __all__ = [
     "ENV_AGENT_POS",
     "ENV_ENVIRONMENT_STATE",
     "ENV_POINTCLOUD",
-    "FPS",
     "NUM_POINTS",
     "POINTCLOUD",
     "ROBOT_TYPE",

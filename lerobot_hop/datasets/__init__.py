@@ -1,8 +1,6 @@
 """Hand-object clips: the data model, dataset loaders and the synthetic generator."""
 
 from lerobot_hop.datasets.clip import (
-    CONTROL_FPS,
-    FINGERTIPS,
     HAND_BONES,
     KEYPOINT_NAMES,
     KEYPOINT_PARENTS,
@@ -13,8 +11,6 @@ from lerobot_hop.datasets.clip import (
 )
 
 __all__ = [
-    "CONTROL_FPS",
-    "FINGERTIPS",
     "HAND_BONES",
     "KEYPOINT_NAMES",
     "KEYPOINT_PARENTS",

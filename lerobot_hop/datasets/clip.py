@@ -23,9 +23,9 @@ from typing import NamedTuple
 import numpy as np
 from scipy.spatial import cKDTree
 
+from lerobot_hop.constants import CONTROL_FPS
 from lerobot_hop.datasets.interpolate import frame_ranges, observed_span, runs, slerp_rotations
 
-CONTROL_FPS = 20.0
 MIN_FRAMES = 16
 NUM_KEYPOINTS = 21
 KEYPOINT_NAMES = (
@@ -39,7 +39,6 @@ KEYPOINT_NAMES = (
 # Parent of each keypoint in the hand skeleton (wrist has none); bones are (parent, child) pairs.
 KEYPOINT_PARENTS = (-1, 0, 1, 2, 3, 0, 5, 6, 7, 0, 9, 10, 11, 0, 13, 14, 15, 0, 17, 18, 19)
 HAND_BONES = tuple((p, c) for c, p in enumerate(KEYPOINT_PARENTS) if p >= 0)
-FINGERTIPS = (4, 8, 12, 16, 20)
 
 # A human hand spans ~0.15-0.22 m from wrist to the farthest keypoint; far outside means wrong units.
 MAX_HAND_SPAN = 0.3

@@ -23,11 +23,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from lerobot_hop.constants import CONTROL_FPS
 from lerobot_hop.features import (
     ACTION,
     DEPTH_IMAGE,
     ENVIRONMENT_STATE,
-    FPS,
     POINTCLOUD,
     ROBOT_TYPE,
     STATE,
@@ -74,7 +74,7 @@ def create_dataset(repo_id: str, root: Path, features: dict | None = None):
 
     return LeRobotDataset.create(
         repo_id=repo_id,
-        fps=FPS,
+        fps=CONTROL_FPS,
         features=dataset_features() if features is None else features,
         root=root,
         robot_type=ROBOT_TYPE,

@@ -18,9 +18,9 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from lerobot_hop.features import ENV_AGENT_POS, ENV_ENVIRONMENT_STATE, ENV_POINTCLOUD, FPS, NUM_POINTS
+from lerobot_hop.constants import CONTROL_FPS, ROBOT_FINGERTIPS
+from lerobot_hop.features import ENV_AGENT_POS, ENV_ENVIRONMENT_STATE, ENV_POINTCLOUD, NUM_POINTS
 from lerobot_hop.robot import (
-    FINGERTIPS,
     NUM_JOINTS,
     PALM_BODY,
     SceneConfig,
@@ -75,7 +75,7 @@ class StepResult:
 class HopTaskEnv(gym.Env, abc.ABC):
     """xArm7 + Allegro in a table scene, controlled at 20 Hz by absolute joint position targets."""
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": FPS}  # noqa: RUF012 (gymnasium API)
+    metadata = {"render_modes": ["rgb_array"], "render_fps": CONTROL_FPS}  # noqa: RUF012 (gymnasium API)
     task_description = ""
 
     def __init__(self, config: TaskConfig, render_mode: str | None = "rgb_array"):
@@ -161,7 +161,7 @@ class HopTaskEnv(gym.Env, abc.ABC):
         self._act_idx = actuator_indices(model)
         self._substeps = control_substeps(model)
         self._robot_geoms = robot_geom_ids(model)
-        self._tip_sites = np.array([model.site(site_name(t)).id for t in FINGERTIPS])
+        self._tip_sites = np.array([model.site(site_name(t)).id for t in ROBOT_FINGERTIPS])
         self._palm_body = model.body(PALM_BODY).id
         self._on_activate()
 

@@ -23,6 +23,7 @@ from lerobot.configs import FeatureType, PipelineFeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.processor import ObservationProcessorStep, PolicyProcessorPipeline, ProcessorStepRegistry
 
+from lerobot_hop.constants import CONTROL_FPS
 from lerobot_hop.features import (
     ACTION,
     DEPTH_IMAGE,
@@ -30,7 +31,6 @@ from lerobot_hop.features import (
     ENV_ENVIRONMENT_STATE,
     ENV_POINTCLOUD,
     ENVIRONMENT_STATE,
-    FPS,
     NUM_POINTS,
     POINTCLOUD,
     STATE,
@@ -46,6 +46,15 @@ GYM_TASKS = {  # env type -> (gym task name, entry point)
     "hop_open_cabinet": ("OpenCabinet-v0", "lerobot_hop.envs.open_cabinet:OpenCabinetEnv"),
 }
 
+
+# Evaluation conditions (paper §5.2) -> the env flags that make them: the training distribution, a
+# weight-equal force on the held object, eight unseen YCB objects (the last two: object tasks only).
+CONDITION_FLAGS = {
+    "nominal": [],
+    "disturbance": ["--env.disturbance=true"],
+    "held_out": ["--env.object_set=heldout"],
+}
+CONDITIONS = tuple(CONDITION_FLAGS)
 
 GYM_NAMESPACE = "lerobot_hop"  # the package that registers the ids: LeRobot imports it where needed
 
@@ -65,7 +74,7 @@ def _register_gym_ids() -> None:
 class HopEnvConfig(EnvConfig):
     """Shared fields; observation features mirror `lerobot_hop.features.dataset_features()`."""
 
-    fps: int = FPS
+    fps: int = CONTROL_FPS
     episode_length: int = EPISODE_LENGTH
     obs_type: str = "pointcloud"  # or "pointcloud_pixels" (adds a depth image)
     render_size: int = 256

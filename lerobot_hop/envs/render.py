@@ -15,10 +15,10 @@ from pathlib import Path
 
 from lerobot.utils.io_utils import write_video
 
+from lerobot_hop.constants import CONTROL_FPS
 from lerobot_hop.contact_sheet import contact_sheet
 from lerobot_hop.envs.configs import GYM_TASKS
 from lerobot_hop.envs.record import EXPERTS, Episode, make_task_env, run_expert_episode
-from lerobot_hop.features import FPS
 
 
 def render_rollout(env_type: str, seed: int = 0) -> Episode:
@@ -45,7 +45,7 @@ def main(argv: list[str] | None = None) -> None:
         episode = render_rollout(env_type, args.seed)
         outcome = "success" if episode.success else "failure"
         video = args.out / f"{env_type}.mp4"
-        write_video(video, episode.images, FPS)
+        write_video(video, episode.images, CONTROL_FPS)
         print(f"{env_type}: {len(episode.frames)} steps, {episode.variant}, {outcome} -> {video}")
         rows[f"{env_type}\n{episode.variant}\n{outcome}"] = episode.images
     sheet = args.out / "tasks.png"

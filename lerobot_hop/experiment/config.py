@@ -9,6 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from lerobot_hop.envs.configs import CONDITIONS
+
 # BC arms (paper §5, real-robot table): the prior finetuned, the same network from scratch, the
 # hand-only prior finetuned (its object encoder starts untrained), and LeRobot's diffusion policy and
 # ACT (the flattened point cloud as their environment_state), all observing the object point cloud;
@@ -26,9 +28,6 @@ PRIOR_OF_ARM = {
     "hop_depth_pretrained": "hop_depth",
 }
 PRIORS = ("hop", "hand_only", "hop_depth")
-# Evaluation conditions: the training distribution, a weight-equal force on the held object, and
-# eight unseen YCB objects (the last two only exist for the object tasks).
-CONDITIONS = ("nominal", "disturbance", "held_out")
 OBJECT_TASKS = ("hop_grasp_lift", "hop_lift_throw")
 CONFIGS_DIR = Path(__file__).parent / "configs"
 

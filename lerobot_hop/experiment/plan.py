@@ -27,6 +27,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from lerobot_hop.envs.configs import CONDITION_FLAGS
 from lerobot_hop.experiment.config import (
     BASELINE_ARMS,
     PRIOR_OF_ARM,
@@ -259,13 +260,6 @@ def bc_unit(
     training = cfg.training(arm)
     command = _train_command(cfg, training, init, demos.workdir, repo_id, out, seed, hop=not baseline)
     return _train_unit(f"bc {runs.task} {arm} n{num_demos} s{seed}", command, out, needs)
-
-
-CONDITION_FLAGS = {
-    "nominal": [],
-    "disturbance": ["--env.disturbance=true"],
-    "held_out": ["--env.object_set=heldout"],
-}
 
 
 def _eval_unit(

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lerobot_hop.constants import CONTROL_DT, CONTROL_FPS
 from lerobot_hop.datasets import HandObjectClip, Table
 from lerobot_hop.features import NUM_POINTS
 from lerobot_hop.retarget.contact import (
@@ -34,7 +35,7 @@ from lerobot_hop.retarget.mapping import HandMapping, MappingConfig
 from lerobot_hop.retarget.optimizer import OptimizerConfig, make_optimizer
 from lerobot_hop.retarget.randomize import AttemptSetup, RandomizationConfig, sample_setup
 from lerobot_hop.retarget.sim import RetargetScene, SimConfig
-from lerobot_hop.robot import CONTROL_DT, CONTROL_FPS, SceneConfig
+from lerobot_hop.robot import SceneConfig
 
 
 @dataclass

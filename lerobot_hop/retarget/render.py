@@ -19,9 +19,10 @@ import numpy as np
 import pandas as pd
 from lerobot.utils.io_utils import write_video
 
+from lerobot_hop.constants import CONTROL_FPS
 from lerobot_hop.contact_sheet import contact_sheet
 from lerobot_hop.datasets.export import load_provenance
-from lerobot_hop.features import DEPTH_IMAGE, FPS, POINTCLOUD, STATE
+from lerobot_hop.features import DEPTH_IMAGE, POINTCLOUD, STATE
 from lerobot_hop.robot import SceneConfig, joint_qpos_indices, load_scene_model
 
 # an oblique free camera from the robot's front right, framing the robot and the table
@@ -116,7 +117,7 @@ def main(argv: list[str] | None = None) -> None:
         info = provenance.loc[episode]
         frames = render_episode(states, points, episode_scene(info))
         video = args.out / f"episode_{episode:06d}.mp4"
-        write_video(video, frames, FPS)
+        write_video(video, frames, CONTROL_FPS)
         print(f"episode {episode}: {info.clip_id} attempt {info.attempt}, {len(frames)} frames -> {video}")
         rows[f"episode {episode}\n{info.clip_id}\n{info.source_object_name}"] = frames
         depth = episode_depth(dataset, episode)

@@ -30,6 +30,7 @@ from pathlib import Path
 import draccus
 import numpy as np
 
+from lerobot_hop.envs.configs import CONDITION_FLAGS, CONDITIONS
 from lerobot_hop.experiment.units import Unit, run_units
 from lerobot_hop.rl.config import RLConfig
 from lerobot_hop.rl.evaluate import RESULT, split_overrides
@@ -41,11 +42,6 @@ ARMS = {  # arm -> flags of `python -m lerobot_hop.rl` ("dapg" adds the demonstr
     "dapg": ["--init=scratch"],
 }
 DEFAULT_ARMS = ["hop", "scratch", "scratch_ema"]
-CONDITIONS = {  # robustness condition -> env overrides (paper §5.2)
-    "nominal": [],
-    "disturbance": ["--env.disturbance=true"],
-    "heldout": ["--env.object_set=heldout"],
-}
 
 
 def train_command(args: argparse.Namespace, arm: str, seed: int, extra: list[str]) -> list[str]:
@@ -65,7 +61,9 @@ def train_command(args: argparse.Namespace, arm: str, seed: int, extra: list[str
 def conditions(args: argparse.Namespace, extra: list[str]) -> dict[str, list[str]]:
     """The robustness conditions that exist for the task (the cabinet has no object to push)."""
     cfg = draccus.parse(RLConfig, config_path=args.config, args=[f"--policy_path={args.policy_path}", *extra])
-    return {name: flags for name, flags in CONDITIONS.items() if not flags or hasattr(cfg.env, "object_set")}
+    return {
+        name: flags for name, flags in CONDITION_FLAGS.items() if not flags or hasattr(cfg.env, "object_set")
+    }
 
 
 def plan(args: argparse.Namespace, extra: list[str]) -> dict[tuple[str, int], tuple[Unit, dict[str, Unit]]]:

@@ -1,11 +1,9 @@
 """The xArm7 + right Allegro hand: MJCF, joint order, keypoints, kinematics, scenes."""
 
-from lerobot_hop.robot.keypoints import FINGERTIPS, HUMAN_TO_ROBOT, ROBOT_KEYPOINTS, site_name
+from lerobot_hop.robot.keypoints import HUMAN_TO_ROBOT, ROBOT_KEYPOINTS, site_name
 from lerobot_hop.robot.kinematics import RobotKinematics
 from lerobot_hop.robot.model import (
     ARM_JOINTS,
-    CONTROL_DT,
-    CONTROL_FPS,
     FLANGE_SITE,
     HAND_JOINTS,
     JOINT_NAMES,
@@ -30,9 +28,6 @@ from lerobot_hop.robot.scene import Box, SceneConfig, load_scene_model, scene_ge
 
 __all__ = [
     "ARM_JOINTS",
-    "CONTROL_DT",
-    "CONTROL_FPS",
-    "FINGERTIPS",
     "FLANGE_SITE",
     "HAND_JOINTS",
     "HUMAN_TO_ROBOT",

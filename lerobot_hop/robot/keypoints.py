@@ -34,7 +34,6 @@ HUMAN_TO_ROBOT: dict[int, str] = {
 }  # fmt: skip
 
 ROBOT_KEYPOINTS: tuple[str, ...] = ("palm", "forearm", *HUMAN_TO_ROBOT.values())
-FINGERTIPS: tuple[str, ...] = ("ff_tip", "mf_tip", "rf_tip", "th_tip")
 
 
 def site_name(keypoint: str) -> str:

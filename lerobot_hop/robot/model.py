@@ -13,6 +13,8 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from lerobot_hop.constants import CONTROL_DT
+
 ROBOT_XML = Path(__file__).with_name("xarm7_allegro.xml")
 ROBOT_TYPE = "xarm7_allegro_right"
 
@@ -23,9 +25,6 @@ NUM_JOINTS = len(JOINT_NAMES)  # 23: the length of observation.state and action
 ROOT_BODY = "link_base"
 FLANGE_SITE = "attachment_site"
 PALM_BODY = "palm"
-
-CONTROL_FPS = 20
-CONTROL_DT = 1.0 / CONTROL_FPS
 
 
 @cache

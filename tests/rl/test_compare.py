@@ -16,7 +16,7 @@ def _run(success: list[float], steps_to: int | None, robust: float) -> dict:
     curve = {"env_steps": [10, 20, 30], "success": success, "return": [-3.0, -2.0, -1.0]}
     robustness = {
         name: {"eval_success": robust, "eval_return": -robust}
-        for name in ("nominal", "disturbance", "heldout")
+        for name in ("nominal", "disturbance", "held_out")
     }
     return {
         "curve": curve,

@@ -6,8 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
+from lerobot_hop.constants import ROBOT_FINGERTIPS
 from lerobot_hop.robot import (
-    FINGERTIPS,
     FLANGE_SITE,
     JOINT_NAMES,
     ROBOT_KEYPOINTS,
@@ -106,10 +106,10 @@ def test_hand_is_mounted_095_m_out_along_the_flange_axis():
 
 def test_home_pose_holds_under_gravity():
     model, data = settle_scene()
-    start = np.array([data.site(site_name(k)).xpos for k in FINGERTIPS])
+    start = np.array([data.site(site_name(k)).xpos for k in ROBOT_FINGERTIPS])
     for _ in range(round(10.0 / model.opt.timestep)):
         mujoco.mj_step(model, data)
-    end = np.array([data.site(site_name(k)).xpos for k in FINGERTIPS])
+    end = np.array([data.site(site_name(k)).xpos for k in ROBOT_FINGERTIPS])
     assert np.linalg.norm(end - start, axis=1).max() < 2e-3
 
 
@@ -167,4 +167,4 @@ def test_pressing_the_hand_into_the_table_makes_contact():
         )
     assert touched
     # The table stops the hand: no fingertip sinks more than 2 cm into it.
-    assert min(data.site(site_name(k)).xpos[2] for k in FINGERTIPS) > -0.02
+    assert min(data.site(site_name(k)).xpos[2] for k in ROBOT_FINGERTIPS) > -0.02
