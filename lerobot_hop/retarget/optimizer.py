@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import mujoco
 import nlopt
@@ -103,6 +104,27 @@ def eq1_objective(
     return 0.5 * float(np.sum(weights[:, None] * residual * residual)) + lam * float(delta @ delta)
 
 
+@runtime_checkable
+class Eq1Solver(Protocol):
+    """What the retargeting loop needs of a solver (`make_optimizer` returns one of the two)."""
+
+    evaluations: int  # objective evaluations so far (kinematics passes): the solver's cost
+
+    def solve(
+        self,
+        targets: np.ndarray,
+        previous: np.ndarray,
+        warm_start: np.ndarray,
+        smoothness: float | None = None,
+        initial: bool = False,
+        weights: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """argmin_a of Eq. 1 for keypoint targets (K, 3) with φ = `previous`, from `warm_start`, within
+        the joint limits; `smoothness` replaces λ, `initial` gives the first frame its larger budget,
+        `weights` (K,) replace the configured ones for this step (e.g. contact-dependent)."""
+        ...
+
+
 class LevenbergMarquardt:
     """Eq. 1 by projected Levenberg-Marquardt: joints at a bound that the step would push out are
     held there, the rest take the damped Gauss-Newton step (a Cholesky solve), clipped to the
@@ -132,8 +154,7 @@ class LevenbergMarquardt:
         initial: bool = False,
         weights: np.ndarray | None = None,
     ) -> np.ndarray:
-        """argmin_a of Eq. 1 for targets (K, 3), φ = `previous`, starting at `warm_start`;
-        `weights` (K,) replace the configured ones for this step (e.g. contact-dependent)."""
+        """`Eq1Solver.solve`."""
         cfg = self.config
         lam = cfg.smoothness if smoothness is None else smoothness
         sw3 = np.repeat(
@@ -248,7 +269,7 @@ class NloptLBFGS:
         initial: bool = False,
         weights: np.ndarray | None = None,
     ) -> np.ndarray:
-        """Same contract as `LevenbergMarquardt.solve`."""
+        """`Eq1Solver.solve`."""
         lam = self.config.smoothness if smoothness is None else smoothness
         opt = self._opts[self.config.init_max_evals if initial else self.config.max_evals]
         best = [np.inf, np.clip(warm_start, self.limits[:, 0], self.limits[:, 1])]
@@ -273,7 +294,7 @@ class NloptLBFGS:
 
 def make_optimizer(
     robot_keypoints: tuple[str, ...], weights: np.ndarray, config: OptimizerConfig
-) -> LevenbergMarquardt | NloptLBFGS:
+) -> Eq1Solver:
     if config.solver not in SOLVERS:
         raise ValueError(f"optimizer.solver must be one of {SOLVERS}, got {config.solver!r}")
     solver = LevenbergMarquardt if config.solver == "lm" else NloptLBFGS

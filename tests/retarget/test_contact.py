@@ -20,6 +20,7 @@ from lerobot_hop.retarget.contact import (
 )
 from lerobot_hop.retarget.mapping import HandMapping, MappingConfig, robot_hand_weights
 from lerobot_hop.retarget.optimizer import (
+    Eq1Solver,
     KeypointJacobian,
     KeypointObjective,
     OptimizerConfig,
@@ -143,6 +144,7 @@ def test_levenberg_marquardt_reaches_nlopts_objective_with_fewer_evaluations():
     retargeter = ClipRetargeter(clip, RetargetConfig())
     keypoints, weights = retargeter.mapping.robot_keypoints, retargeter.mapping.weights
     solvers = {s: make_optimizer(keypoints, weights, OptimizerConfig(solver=s)) for s in ("lm", "nlopt")}
+    assert all(isinstance(solver, Eq1Solver) for solver in solvers.values())
     objective = KeypointObjective(keypoints, weights)
     q = solvers["nlopt"].solve(retargeter.targets[0], home_qpos(), home_qpos(), smoothness=0.0, initial=True)
     totals, ratios, evals = dict.fromkeys(solvers, 0.0), [], dict.fromkeys(solvers, 0)
