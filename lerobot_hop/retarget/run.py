@@ -15,6 +15,7 @@ Exit status: 0 every clip retargeted; 2 partial failure (some clips failed, the 
 from __future__ import annotations
 
 import json
+import logging
 import shutil
 import sys
 import time
@@ -37,6 +38,8 @@ from lerobot_hop.retarget.summary import summarize, write_report
 SETUP_FIELDS = ("table_x", "table_y", "table_yaw", "placement_x", "placement_y", "placement_yaw")
 tqdm.monitor_interval = 0  # no monitor thread: worker processes are forked (see backends.run_local)
 EXIT_OK, EXIT_NOTHING, EXIT_PARTIAL, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass
@@ -195,11 +198,13 @@ def run(config: RetargetJobConfig) -> int:
     try:
         retarget_all(config, chunks, refs, results_dir)
     except KeyboardInterrupt:
-        print(f"interrupted; finished chunks are kept in {results_dir}: rerun the same command to resume")
+        logger.warning(
+            f"interrupted; finished chunks are kept in {results_dir}: rerun the same command to resume"
+        )
         return EXIT_INTERRUPTED
     attempts, clip_errors = collect(chunks, results_dir)
     for index, (clip_id, error) in sorted(clip_errors.items()):
-        print(f"clip {index} ({clip_id}) skipped: {error}", file=sys.stderr)
+        logger.warning(f"clip {index} ({clip_id}) skipped: {error}")
 
     kept_errors: list[np.ndarray] = []
     kept_contacts: list[ContactTrace] = []
@@ -232,7 +237,7 @@ def run(config: RetargetJobConfig) -> int:
         )
         exported = True
     except ValueError as error:
-        print(f"no dataset written: {error}", file=sys.stderr)
+        logger.error(f"no dataset written: {error}")
         shutil.rmtree(dataset_root, ignore_errors=True)
         exported = False
 
@@ -254,7 +259,7 @@ def run(config: RetargetJobConfig) -> int:
     if exported and config.push_to_hub:
         push_dataset(dataset_root, config.repo_id, private=config.private, description=card())
     preserved = summary["contact_preserved"]["overall"]
-    print(
+    logger.info(
         f"{summary['status']}: kept {summary['kept']}/{summary['attempts']} attempts "
         f"({summary['keep_rate']:.0%}) from {summary['clips_retargeted']}/{len(refs)} clips; "
         f"contact frames preserved: {'n/a' if preserved is None else f'{preserved:.0%}'}; "
@@ -264,6 +269,7 @@ def run(config: RetargetJobConfig) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(message)s")
     return run(draccus.parse(RetargetJobConfig, args=argv))
 
 
