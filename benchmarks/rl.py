@@ -23,8 +23,9 @@ import torch
 from lerobot.envs.configs import EnvConfig
 
 from lerobot_hop.envs.configs import gym_id
+from lerobot_hop.rl.checkpoints import load_policy
 from lerobot_hop.rl.config import PPOConfig, RLConfig
-from lerobot_hop.rl.train import PPOTrainer, load_policy
+from lerobot_hop.rl.train import PPOTrainer
 from lerobot_hop.rl.vec_env import make_vector_env
 
 

@@ -28,7 +28,7 @@ def commands(page: Path) -> list[list[str]]:
         for line in re.sub(r"\\\n\s*", " ", block).splitlines():
             line = re.sub(r"(^|\s)#.*", "", line).strip()
             tokens = shlex.split(line, posix=True) if line else []
-            while tokens and re.fullmatch(r"[A-Z_][A-Z0-9_]*=\S*", tokens[0]):
+            while tokens and (tokens[0] == "nohup" or re.fullmatch(r"[A-Z_][A-Z0-9_]*=\S*", tokens[0])):
                 tokens = tokens[1:]
             if tokens:
                 found.append(tokens)

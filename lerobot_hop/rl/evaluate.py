@@ -17,8 +17,9 @@ from pathlib import Path
 import draccus
 
 from lerobot_hop.envs.configs import gym_id
+from lerobot_hop.rl.checkpoints import RL_CONFIG, load_policy
 from lerobot_hop.rl.config import RLConfig
-from lerobot_hop.rl.train import RL_CONFIG, EnvStream, evaluate_policy, load_policy
+from lerobot_hop.rl.env_stream import EnvStream, evaluate_policy
 from lerobot_hop.rl.vec_env import make_vector_env
 
 RESULT = "eval.json"

@@ -8,7 +8,6 @@ the clipped actor and value losses, then the lr moves with the epoch's mean KL.
 
 from __future__ import annotations
 
-import csv
 import math
 import time
 from collections import defaultdict, deque
@@ -18,23 +17,16 @@ from typing import Any
 import draccus
 import numpy as np
 import torch
-from lerobot.configs import PreTrainedConfig
-from lerobot.datasets import LeRobotDataset, LeRobotDatasetMetadata
-from lerobot.datasets.factory import resolve_delta_timestamps
-from lerobot.envs.utils import env_to_policy_features, preprocess_observation
-from lerobot.policies.factory import make_pre_post_processors
-from lerobot.utils.constants import ACTION, OBS_STATE
 from torch import Tensor
 from tqdm import tqdm
 
 from lerobot_hop.envs.configs import gym_id
-from lerobot_hop.features import ENV_AGENT_POS, POINTCLOUD
-from lerobot_hop.policies.hop.configuration_hop import HOPConfig
-from lerobot_hop.policies.hop.fast_reader import WindowedDataset
 from lerobot_hop.policies.hop.modeling_hop import HOPPolicy
-from lerobot_hop.policies.hop.processor_hop import make_hop_pre_post_processors
-from lerobot_hop.rl.agent import IS_PAD, TOKENS, ActorCritic, ObservationHistory, mean_action
+from lerobot_hop.rl.agent import IS_PAD, ActorCritic
+from lerobot_hop.rl.checkpoints import LAST, RL_CONFIG, RL_STATE, load_policy
 from lerobot_hop.rl.config import RLConfig
+from lerobot_hop.rl.dapg import demo_windows
+from lerobot_hop.rl.env_stream import EnvStream, evaluate_policy
 from lerobot_hop.rl.ppo import (
     AdaptiveKLScheduler,
     clipped_losses,
@@ -42,111 +34,8 @@ from lerobot_hop.rl.ppo import (
     gaussian_kl,
     gaussian_log_prob,
 )
+from lerobot_hop.rl.run_log import RunLogger
 from lerobot_hop.rl.vec_env import PRIVILEGED, make_vector_env
-
-LAST = "last"
-RL_STATE = "rl_state.pt"
-RL_CONFIG = "rl_config.json"  # the run's full config, for evaluating its checkpoints later
-
-
-class EmaTargets:
-    """DexPBT's smoothed action space: each env's joint target moves `alpha` of the way to the action."""
-
-    def __init__(self, alpha: float):
-        self.alpha = alpha
-        self.targets: np.ndarray | None = None
-
-    def start(self, joints: np.ndarray, new_episode: np.ndarray) -> None:
-        """Episodes start with the target at the robot's joints."""
-        if self.targets is None:
-            self.targets = joints.copy()
-        self.targets[new_episode] = joints[new_episode]
-
-    def __call__(self, action: np.ndarray) -> np.ndarray:
-        self.targets = self.alpha * action + (1.0 - self.alpha) * self.targets
-        return self.targets
-
-
-class EnvStream:
-    """A vector env as the agent sees it: normalised 16-step histories (with each step's token pair,
-    see `ActorCritic.act`) and critic inputs come out, normalised actions go in (clipped to [-1, 1],
-    unnormalised by the policy's postprocessor)."""
-
-    def __init__(self, envs, preprocessor, postprocessor, policy: HOPPolicy, ema_alpha: float | None):
-        self.envs = envs
-        self.preprocessor = preprocessor
-        self.postprocessor = postprocessor
-        self.model = policy.model
-        self.keys = (OBS_STATE, policy.config.object_feature_key)
-        self.steps = policy.config.n_obs_steps
-        self.ema_alpha = ema_alpha
-        self.env_seconds = 0.0
-        self.history: dict[str, Tensor] = {}
-        self.privileged = torch.empty(0)
-
-    def reset(self, seed: int | None = None) -> None:
-        self._histories = ObservationHistory((*self.keys, TOKENS), self.steps)
-        self._ema = EmaTargets(self.ema_alpha) if self.ema_alpha is not None else None
-        obs, info = self.envs.reset(seed=seed)
-        self._observe(obs, info, np.ones(self.envs.num_envs, dtype=bool))
-
-    def step(self, action: Tensor) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        target = self.postprocessor(action.clamp(-1.0, 1.0)).numpy()
-        if self._ema is not None:
-            target = self._ema(target)
-        start = time.perf_counter()
-        obs, reward, terminated, truncated, info = self.envs.step(target)
-        self.env_seconds += time.perf_counter() - start
-        self._observe(obs, info, terminated | truncated)
-        return reward, terminated, truncated, info
-
-    def refresh(self) -> None:
-        """Re-encode the windows' token pairs with the current weights (after an update)."""
-        buffers = self._histories.buffers
-        buffers[TOKENS] = self._encode(*(buffers[key] for key in self.keys))
-        self.history = dict(buffers)
-
-    @torch.no_grad()
-    def _encode(self, state: Tensor, obj: Tensor) -> Tensor:
-        return self.model.embed_steps(state, obj)
-
-    def _observe(self, obs: dict[str, np.ndarray], info: dict[str, Any], new_episode: np.ndarray) -> None:
-        batch = self.preprocessor(preprocess_observation(obs))
-        step = {key: batch[key] for key in self.keys}
-        step[TOKENS] = self._encode(*(value[:, None] for value in step.values()))[:, 0]
-        device = batch[OBS_STATE].device
-        self.history = self._histories.push(step, torch.as_tensor(new_episode, device=device))
-        privileged = info[PRIVILEGED]
-        if self._ema is not None:  # the critic needs the target the actions are smoothed into
-            self._ema.start(obs[ENV_AGENT_POS], new_episode)
-            privileged = np.concatenate([privileged, self._ema.targets], axis=1)
-        self.privileged = torch.as_tensor(privileged, dtype=torch.float32, device=device)
-
-
-@torch.no_grad()
-def evaluate_policy(stream: EnvStream, policy: HOPPolicy, episodes: int, seed: int) -> dict[str, float]:
-    """Deterministic (mean-action) episodes, as lerobot-eval runs the saved policy; rounds of one
-    episode per env, seeded `seed`, `seed + 1`, ... so every policy meets the same episodes."""
-    n = stream.envs.num_envs
-    returns, successes = [], []
-    for round_ in range(math.ceil(episodes / n)):
-        stream.reset(seed=seed + round_ * n)
-        active = np.ones(n, dtype=bool)
-        episode_return, success = np.zeros(n), np.zeros(n, dtype=bool)
-        while active.any():
-            reward, terminated, truncated, info = stream.step(mean_action(policy, stream.history))
-            episode_return[active] += reward[active]
-            ended = (terminated | truncated) & active
-            if ended.any():
-                success[ended] = info["final_info"]["is_success"][ended]
-            active &= ~ended
-        returns += episode_return.tolist()
-        successes += success.tolist()
-    return {
-        "eval_return": float(np.mean(returns)),
-        "eval_success": float(np.mean(successes)),
-        "eval_episodes": len(returns),
-    }
 
 
 class PPOTrainer:
@@ -382,96 +271,6 @@ class PPOTrainer:
             "actor_s": collected - start - env_seconds,
             "update_s": done - collected,
         }
-
-
-class RunLogger:
-    """<output_dir>/<kind>.csv per kind of row, plus TensorBoard events when tensorboard is installed.
-
-    A run starting at `env_steps` (0: afresh, else resumed from that checkpoint) first drops the rows
-    an interrupted run logged after it, so a rerun never duplicates a row."""
-
-    def __init__(self, output_dir: Path, tensorboard: bool, env_steps: int = 0):
-        self.output_dir = output_dir
-        self.files: dict[str, tuple[Any, csv.DictWriter]] = {}
-        for path in output_dir.glob("*.csv"):
-            keep_rows_up_to(path, env_steps)
-        self.writer = None
-        if tensorboard:
-            try:
-                from torch.utils.tensorboard import SummaryWriter
-            except ImportError:  # optional: the CSV files hold everything
-                SummaryWriter = None
-            if SummaryWriter:
-                self.writer = SummaryWriter(str(output_dir / "tensorboard"), purge_step=env_steps or None)
-
-    def log(self, kind: str, row: dict[str, float]) -> None:
-        if kind not in self.files:
-            path = self.output_dir / f"{kind}.csv"
-            handle = path.open("a", newline="")
-            writer = csv.DictWriter(handle, fieldnames=list(row))
-            if path.stat().st_size == 0:
-                writer.writeheader()
-            self.files[kind] = (handle, writer)
-        handle, writer = self.files[kind]
-        writer.writerow(row)
-        handle.flush()
-        if self.writer is not None:
-            for key, value in row.items():
-                if key != "env_steps":
-                    self.writer.add_scalar(f"{kind}/{key}", value, row["env_steps"])
-
-    def close(self) -> None:
-        for handle, _ in self.files.values():
-            handle.close()
-        if self.writer is not None:
-            self.writer.close()
-
-
-def keep_rows_up_to(path: Path, env_steps: int) -> None:
-    """Rewrite a log without its rows past `env_steps` (without any row for a fresh start, at 0)."""
-    with path.open(newline="") as f:
-        reader = csv.DictReader(f)
-        fields = reader.fieldnames
-        rows = [row for row in reader if env_steps and int(row["env_steps"]) <= env_steps]
-    with path.open("w", newline="") as f:
-        if fields and rows:
-            writer = csv.DictWriter(f, fieldnames=fields)
-            writer.writeheader()
-            writer.writerows(rows)
-
-
-def demo_windows(cfg: RLConfig, policy: HOPPolicy) -> WindowedDataset:
-    """The DAPG demonstrations as the policy's 16-step training windows, gathered in memory."""
-    meta = LeRobotDatasetMetadata(cfg.dapg.repo_id, root=cfg.dapg.dataset_root)
-    delta_timestamps = resolve_delta_timestamps(policy.config, meta)
-    return WindowedDataset(
-        LeRobotDataset(cfg.dapg.repo_id, root=cfg.dapg.dataset_root, delta_timestamps=delta_timestamps)
-    )
-
-
-def scratch_config(cfg: RLConfig, **overrides) -> HOPConfig:
-    """HOP's network with joint-limit scaling (needs no dataset statistics), on the env's features."""
-    config = HOPConfig(**{"normalize_by": "joint_limits", "device": cfg.device, **overrides})
-    features = env_to_policy_features(cfg.env)
-    config.input_features = {k: features[k] for k in (OBS_STATE, POINTCLOUD)}
-    config.output_features = {ACTION: features[ACTION]}
-    return config
-
-
-def load_policy(cfg: RLConfig, path: str | None) -> tuple[HOPPolicy, Any, Any]:
-    """The actor and its processors: a checkpoint's weights (init=prior, or resuming), its config and
-    normalisation on fresh weights (init=scratch with a path), or HOP's joint-limit scaling (scratch)."""
-    if path is None:
-        config = scratch_config(cfg)
-        preprocessor, postprocessor = make_hop_pre_post_processors(config)
-        return HOPPolicy(config), preprocessor, postprocessor
-    config = PreTrainedConfig.from_pretrained(path)
-    config.device = cfg.device
-    policy = HOPPolicy.from_pretrained(path, config=config) if cfg.init == "prior" or cfg.resume else None
-    preprocessor, postprocessor = make_pre_post_processors(
-        config, pretrained_path=path, preprocessor_overrides={"device_processor": {"device": cfg.device}}
-    )
-    return policy or HOPPolicy(config), preprocessor, postprocessor
 
 
 def run(cfg: RLConfig, progress: bool = True) -> PPOTrainer:

@@ -19,8 +19,9 @@ from lerobot_hop.features import (
 )
 from lerobot_hop.policies.hop.modeling_hop import HOPPolicy
 from lerobot_hop.policies.hop.processor_hop import make_hop_pre_post_processors
+from lerobot_hop.rl.checkpoints import scratch_config
 from lerobot_hop.rl.config import DAPGConfig, PPOConfig, RLConfig
-from lerobot_hop.rl.train import PPOTrainer, scratch_config
+from lerobot_hop.rl.train import PPOTrainer
 from lerobot_hop.rl.vec_env import make_vector_env
 from lerobot_hop.robot import joint_limits
 

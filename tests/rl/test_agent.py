@@ -8,7 +8,7 @@ from rl_helpers import reach_config, reach_trainer, tiny_actor
 
 from lerobot_hop.features import POINTCLOUD
 from lerobot_hop.rl.agent import ActorCritic, ObservationHistory
-from lerobot_hop.rl.train import EmaTargets
+from lerobot_hop.rl.env_stream import EmaTargets
 
 PRIVILEGED_DIM = 5
 

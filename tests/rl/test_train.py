@@ -24,9 +24,11 @@ from lerobot_hop.features import ENV_AGENT_POS, ENV_ENVIRONMENT_STATE, ENV_POINT
 from lerobot_hop.policies.hop.modeling_hop import HOPPolicy
 from lerobot_hop.policies.hop.processor_hop import make_hop_pre_post_processors
 from lerobot_hop.rl.agent import ObservationHistory
+from lerobot_hop.rl.checkpoints import load_policy, scratch_config
 from lerobot_hop.rl.config import DAPGConfig, PPOConfig, RLConfig
+from lerobot_hop.rl.dapg import demo_windows
 from lerobot_hop.rl.evaluate import main as evaluate_main
-from lerobot_hop.rl.train import demo_windows, load_policy, run, scratch_config
+from lerobot_hop.rl.train import run
 from lerobot_hop.rl.vec_env import PRIVILEGED, make_vector_env
 
 
