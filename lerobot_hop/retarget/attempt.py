@@ -129,6 +129,24 @@ def farthest_points(points: np.ndarray, n: int) -> np.ndarray:
     return np.array(chosen)
 
 
+@dataclass
+class Rollout:
+    """One attempt as the simulator executed it: per-frame arrays (valid up to `done`) and the verdict."""
+
+    poses: np.ndarray  # (T, 4, 4) object poses in the scene
+    placement: np.ndarray  # (4, 4) the clip's placement on the table
+    states: np.ndarray  # (T, 23) joint positions reached
+    actions: np.ndarray  # (T, 23) joint targets commanded
+    errors: np.ndarray  # (T, K) keypoint distances to their targets
+    tips: np.ndarray  # (T, 4, 3) robot fingertip positions
+    depths: np.ndarray  # (T, 4) fingertip penetration of the object
+    evaluations: int  # the solver's objective evaluations for this attempt
+    reason: str = ""  # why it was pruned ("" if kept)
+    fail_step: int = -1
+    done: int = 0  # frames simulated
+    trace: ContactTrace | None = None
+
+
 class ClipRetargeter:
     """Holds a prepared clip's targets, the optimiser and the scene, and runs attempts on it."""
 
@@ -180,73 +198,111 @@ class ClipRetargeter:
         return sample_setup(seed, self.table_xy, self.pivot_xy, self.config.randomization)
 
     def run(self, setup: AttemptSetup) -> AttemptResult:
+        """Execute the clip in the simulator from `setup`, then judge the rollout: its metrics always,
+        its trajectory (and depth images) only when every prune rule let it through."""
+        rollout = self._simulate(setup)
+        metrics = {**setup.metrics(), **self._metrics(rollout)}
+        if rollout.reason:
+            return AttemptResult(metrics)
+        return self._result(setup, rollout, metrics)
+
+    def _simulate(self, setup: AttemptSetup) -> Rollout:
+        """The step loop: solve Eq. 1 per frame (warm-started), command the simulator, record what it
+        reached, and apply the prune rules as it goes (stopping at the first with `early_stop`)."""
         cfg, scene, opt = self.config, self.scene, self.optimizer
         rot, trans = setup.placement[:3, :3], setup.placement[:3, 3]
         targets = self.targets @ rot.T + trans
         poses = setup.placement @ self.clip.object_pose
         n = len(targets)
-        states, actions = np.zeros((n, 23)), np.zeros((n, 23))
-        errors = np.zeros((n, targets.shape[1]))
-        tips, depths = np.zeros((n, len(ROBOT_TIPS), 3)), np.zeros((n, len(ROBOT_TIPS)))
-        evaluations = opt.evaluations
-
+        rollout = Rollout(
+            poses=poses,
+            placement=setup.placement,
+            states=np.zeros((n, 23)),
+            actions=np.zeros((n, 23)),
+            errors=np.zeros((n, targets.shape[1])),
+            tips=np.zeros((n, len(ROBOT_TIPS), 3)),
+            depths=np.zeros((n, len(ROBOT_TIPS))),
+            evaluations=opt.evaluations,
+        )
         action = solution = previous = opt.solve(
             targets[0], setup.q_init, setup.q_init, smoothness=0.0, initial=True
         )
         scene.reset(action, setup.table_xy, setup.table_yaw, poses[0])
         touched = scene.forbidden_contacts()
-        reason, step = "", 0
         floor = cfg.prune.min_contact_preserved
         may_lose = np.inf if floor is None else (1.0 - floor) * self.human_contact.sum()
         lost = 0
         for k in range(n):
             if k > 0:
                 # warm start: the previous solution moved on at its own velocity
-                previous, solution = solution, opt.solve(targets[k], states[k - 1], 2 * solution - previous)
+                previous, solution = (
+                    solution,
+                    opt.solve(targets[k], rollout.states[k - 1], 2 * solution - previous),
+                )
                 action = scene.command(solution, previous, CONTROL_DT)
                 touched = scene.step(action, poses[k])
-            states[k], actions[k] = scene.joint_state, action
-            errors[k] = np.linalg.norm(scene.keypoints - targets[k], axis=1)
-            tips[k], depths[k] = scene.tip_positions, scene.tip_penetration()
+            rollout.states[k], rollout.actions[k] = scene.joint_state, action
+            rollout.errors[k] = np.linalg.norm(scene.keypoints - targets[k], axis=1)
+            rollout.tips[k], rollout.depths[k] = scene.tip_positions, scene.tip_penetration()
             if self.human_contact[k].any() and np.isfinite(may_lose):
-                near = self.surface.at(tips[k], poses[k]) < cfg.contact.robot_threshold
+                near = self.surface.at(rollout.tips[k], poses[k]) < cfg.contact.robot_threshold
                 lost += int(np.sum(self.human_contact[k] & ~near))
-            if not reason and touched:
-                reason, step = "contact:" + "+".join(sorted(touched)), k
-            elif not reason and np.any(errors[k] > self.error_limits):
-                reason, step = "tracking", k
-            elif not reason and lost > may_lose:
-                reason, step = "contact_lost", k
-            if reason and cfg.prune.early_stop:
+            if not rollout.reason:
+                rollout.reason = self._prune_reason(touched, rollout.errors[k], lost > may_lose)
+                rollout.fail_step = k if rollout.reason else -1
+            if rollout.reason and cfg.prune.early_stop:
                 break
-        done = k + 1
-        tip_errors = errors[:, self.mapping.tip_columns]
+        rollout.done = k + 1
+        rollout.evaluations = opt.evaluations - rollout.evaluations
+        return rollout
+
+    def _prune_reason(self, touched: set[str], errors: np.ndarray, contact_lost: bool) -> str:
+        """Why a step prunes the attempt ("" if it does not): the robot touched the table or floor,
+        a keypoint left its error limit, or more of the human's contact frames were lost than allowed."""
+        if touched:
+            return "contact:" + "+".join(sorted(touched))
+        if np.any(errors > self.error_limits):
+            return "tracking"
+        return "contact_lost" if contact_lost else ""
+
+    def _metrics(self, rollout: Rollout) -> dict:
+        """Tracking and contact fidelity of the simulated steps (what `summary.json` aggregates)."""
+        done, errors = rollout.done, rollout.errors
+        tip_errors = errors[:done, self.mapping.tip_columns]
         hand = np.setdiff1d(np.flatnonzero(np.isfinite(self.error_limits)), self.mapping.tip_columns)
         worst = int((errors[:done] / self.error_limits).max(axis=0).argmax())
+        rot, trans = rollout.placement[:3, :3], rollout.placement[:3, 3]
         human_tips = self.human_tips[:done] @ rot.T + trans
-        trace = ContactTrace.measure(self.surface, human_tips, tips[:done], poses[:done], depths[:done])
-        contact = contact_metrics(trace, cfg.contact)
-        metrics = {
-            **setup.metrics(),
-            "kept": not reason,
-            "reason": reason or "kept",
-            "fail_step": step if reason else -1,
+        rollout.trace = ContactTrace.measure(
+            self.surface, human_tips, rollout.tips[:done], rollout.poses[:done], rollout.depths[:done]
+        )
+        return {
+            "kept": not rollout.reason,
+            "reason": rollout.reason or "kept",
+            "fail_step": rollout.fail_step,
             "steps_simulated": done,
-            "num_frames": n,
-            "max_error": float(tip_errors[:done].max()),
-            "mean_error": float(tip_errors[:done].max(axis=1).mean()),
+            "num_frames": len(errors),
+            "max_error": float(tip_errors.max()),
+            "mean_error": float(tip_errors.max(axis=1).mean()),
             "max_hand_error": float(errors[:done, hand].max()) if hand.size else 0.0,
             "worst_keypoint": self.mapping.robot_keypoints[worst],
-            "optimizer_evals": opt.evaluations - evaluations,
-            **contact,
+            "optimizer_evals": rollout.evaluations,
+            **contact_metrics(rollout.trace, self.config.contact),
         }
-        if reason:
-            return AttemptResult(metrics)
+
+    def _result(self, setup: AttemptSetup, rollout: Rollout, metrics: dict) -> AttemptResult:
+        """A kept attempt's trajectory: object clouds, fingertip errors and (with `depth`) depth images."""
+        poses = rollout.poses
         clouds = np.einsum("tij,pj->tpi", poses[:, :3, :3], self.cloud_points) + poses[:, None, :3, 3]
         depth = None
-        if cfg.depth:
-            camera = sample_camera(setup.seed, setup.table_xy, setup.table_yaw, self.table_height, cfg.camera)
-            depth = scene.depth_images(states, poses, camera)
+        if self.config.depth:
+            camera = sample_camera(
+                setup.seed, setup.table_xy, setup.table_yaw, self.table_height, self.config.camera
+            )
+            depth = self.scene.depth_images(rollout.states, poses, camera)
             metrics.update(camera.metrics())
+        tip_errors = rollout.errors[:, self.mapping.tip_columns]
         clouds = clouds.astype(np.float32)
-        return AttemptResult(metrics, states, actions, tip_errors, clouds, trace.arrays(), depth)
+        return AttemptResult(
+            metrics, rollout.states, rollout.actions, tip_errors, clouds, rollout.trace.arrays(), depth
+        )
