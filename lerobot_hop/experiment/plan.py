@@ -70,10 +70,15 @@ class Run:
         return observation_of(self.arm)
 
 
-def checkpoint(unit: Unit, step: int | None = None) -> Path:
-    """A train unit's checkpoint at `step` (lerobot-train's 6-digit folders), or its last one."""
+def checkpoint_in(train_dir: Path, step: int | None = None) -> Path:
+    """lerobot-train's checkpoint at `step` under its output dir (6-digit folders), or its last one."""
     name = "last" if step is None else f"{step:06d}"
-    return unit.workdir / "checkpoints" / name / "pretrained_model"
+    return train_dir / "checkpoints" / name / "pretrained_model"
+
+
+def checkpoint(unit: Unit, step: int | None = None) -> Path:
+    """A train unit's checkpoint at `step`, or its last one."""
+    return checkpoint_in(unit.workdir, step)
 
 
 def tested_checkpoint(run_dir: Path) -> Path:
@@ -83,7 +88,7 @@ def tested_checkpoint(run_dir: Path) -> Path:
 
 def _train_unit(name: str, command: list[str], out: Path, needs: tuple[Unit, ...]) -> Unit:
     """lerobot-train as a unit; an interrupted run goes on from its last checkpoint (--resume=true)."""
-    train_config = checkpoint(Unit(name, command, out)) / "train_config.json"
+    train_config = checkpoint_in(out) / "train_config.json"
     resume = [
         sys.executable,
         "-m",
