@@ -11,7 +11,7 @@ jobs: 2
 output_dir: outputs/experiment/cpu
 publish_dir: results/cpu
 corpus: {num_clips: 64, attempts: 16, chunk_size: 4}
-pretrain: {steps: 4000, batch_size: 64, log_freq: 100, lr: 3.0e-4, scheduler: cosine}
+pretrain: {steps: 4000, batch_size: 64, save_freq: 1000, log_freq: 100, lr: 3.0e-4, scheduler: cosine}
 bc: {steps: 9000, batch_size: 64, save_freq: 1000, log_freq: 100, lr: 3.0e-4, scheduler: cosine}
 baseline: {steps: 20000, batch_size: 64, save_freq: 1000, log_freq: 100}
 eval: {n_episodes: 50, batch_size: 1, render_size: 128, filmed_episodes: 3, validation_episodes: 10,
