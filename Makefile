@@ -4,9 +4,13 @@
 VENV := .venv
 PY := $(VENV)/bin/python
 VENV_06 := .venv-lerobot-0.6
-# on 0.6.1: the policy, env and experiment tests, less the depth-scale run (its env contract is
-# checked on both LeRobots by tests/envs)
-TESTS_06 := tests/policies tests/envs tests/test_experiment.py --deselect tests/test_experiment.py::test_ci_depth_scale_end_to_end
+# on 0.6.1: the policy, env and experiment tests; of the experiment's end-to-end runs, only its
+# LeRobot-facing part (the baselines' lerobot-train / lerobot-eval commands); the bf16 test is ours
+# alone. On the current LeRobot the whole `ci` chain covers that part.
+E2E := tests/test_experiment.py::test_ci_scale_end_to_end_then_cached tests/test_experiment.py::test_ci_depth_scale_end_to_end
+TESTS_06 := tests/policies tests/envs tests/test_experiment.py $(addprefix --deselect ,$(E2E) \
+	tests/policies/test_hop_training.py::test_bf16_training_reaches_the_fp32_loss)
+TESTS_CURRENT := --deselect tests/test_experiment.py::test_baseline_commands_train_and_evaluate_on_this_lerobot
 export HF_HUB_OFFLINE := 1
 
 .PHONY: venv venv-lerobot-0.6 demo test test-lerobot-current test-lerobot-0.6 lint
@@ -23,12 +27,14 @@ demo: venv
 lint: venv
 	$(VENV)/bin/ruff check .
 
-# The two suites mostly wait on single-threaded subprocesses, so they share the two cores well.
+# The two suites run side by side, each torch at one thread (two processes each using every core
+# slow each other down many times over).
+test: export OMP_NUM_THREADS := 1
 test: lint
 	$(MAKE) --no-print-directory -j2 --output-sync=line test-lerobot-current test-lerobot-0.6
 
 test-lerobot-current: venv
-	$(PY) -m pytest
+	$(PY) -m pytest $(TESTS_CURRENT)
 
 test-lerobot-0.6: venv-lerobot-0.6
 	$(VENV_06)/bin/python -m pytest $(TESTS_06)

@@ -28,7 +28,7 @@ from lerobot_hop.experiment.config import (
     TrainingConfig,
 )
 from lerobot_hop.experiment.plan import build_plan, checkpoint
-from lerobot_hop.experiment.report import loss_curve, mcnemar, paired_tests, wilson
+from lerobot_hop.experiment.report import episode_successes, loss_curve, mcnemar, paired_tests, wilson
 from lerobot_hop.experiment.select import SelectConfig, select
 from lerobot_hop.experiment.units import Unit, claim, run_unit, run_units, start_unit
 from lerobot_hop.features import STATE
@@ -182,6 +182,23 @@ def test_every_checkpoint_is_validated_and_the_selected_one_tested(tmp_path):
     later = [u for r in runs for c, u in r.evals.items() if c != "nominal"]
     later += [r.train for r in runs if r.num_demos == 10]
     assert last_nominal < min(order[u.workdir] for u in later)
+
+
+def test_pretrained_arms_finetune_their_own_prior(tmp_path):
+    """hop_pretrained starts from the full prior; hand_only_pretrained from the prior trained without
+    the object, and finetunes with it (its PointNet starts untrained)."""
+    cfg = parse(["--scale=cpu", f"--output_dir={tmp_path}"])
+    units, runs = build_plan(cfg)
+    priors = {u.workdir.name: u for u in units if u.name.startswith("pretrain")}
+    assert flag(priors["hand_only"].command, "policy.mask_object_observation") == "true"
+    assert "--policy.mask_object_observation=true" not in priors["hop"].command
+    for run in runs:
+        if run.arm in ("hop_pretrained", "hand_only_pretrained"):
+            prior = priors["hop" if run.arm == "hop_pretrained" else "hand_only"]
+            assert prior in run.train.needs
+            assert flag(run.train.command, "policy.path") == str(checkpoint(prior))
+            masked = [a for a in run.train.command if a.startswith("--policy.mask_object_observation")]
+            assert masked == (["--policy.mask_object_observation=false"] if prior is priors["hand_only"] else [])
 
 
 def test_validation_seeds_must_not_overlap_test_seeds():
@@ -410,6 +427,24 @@ def assert_inputs_normalised(checkpoint_dir: Path, dataset_root: Path) -> None:
     for key in set(features) - set(vectors):
         if len(features[key]) == 2:  # a point set: metres within the workspace
             assert dataset_frames(dataset_root, [key])[key].abs().max() < 2.0
+
+
+def test_baseline_commands_train_and_evaluate_on_this_lerobot(tmp_path):
+    """The plan's diffusion and ACT commands (their flags: input features, normalisation mapping,
+    sizes) through this LeRobot's lerobot-train and lerobot-eval: the `ci` chain's LeRobot-facing part
+    for a second LeRobot release, at a sixth of its units."""
+    cfg = parse(["--scale=ci", f"--output_dir={tmp_path}"])
+    _, runs = build_plan(cfg)
+    baselines = [run for run in runs if run.arm in ("diffusion", "act")]
+    demos = next(u for u in baselines[0].train.needs if u.name.startswith("demos"))
+    first_checkpoint = min(baselines[0].validations)
+    units = [demos] + [u for run in baselines for u in (run.train, run.validations[first_checkpoint])]
+    outcomes = run_units(units)
+    assert [o.status for o in outcomes] == ["ran"] * len(units), [(o.unit.name, o.detail) for o in outcomes]
+    for run in baselines:
+        assert_inputs_normalised(checkpoint(run.train), demos.workdir)
+        info = run.validations[first_checkpoint].workdir / "eval_info.json"
+        assert len(episode_successes(info)) == cfg.eval.validation_episodes
 
 
 @pytest.mark.slow

@@ -103,22 +103,24 @@ def test_overfits_small_dataset(overfit_run):
 
 
 def test_bf16_training_reaches_the_fp32_loss(tiny_dataset_root):
-    """bf16 autocast (train_precision="auto" on this CPU) ends where fp32 does, within seed noise."""
-    config = HOPConfig(device="cpu")
+    """bf16 autocast (train_precision="auto" on a CPU with bf16 units) ends where fp32 does, within the
+    spread of two fp32 seeds. A narrow model and one bf16 run: bf16 is emulated (~6x slower) on CPUs
+    without those units, and the claim is the same at any width."""
+    size = {"dim_model": 64, "n_layers": 2, "n_heads": 2}
+    config = HOPConfig(device="cpu", **size)
     dataset = windowed(tiny_dataset_root, config)
     make_policy(config, ds_meta=dataset.meta)  # fills the features from the dataset
     preprocessor, _ = make_pre_post_processors(config, dataset_stats=dataset.meta.stats)
     batch = preprocessor(collate(dataset, range(0, 240, 15)))
     final: dict[str, list[float]] = {"fp32": [], "bf16": []}
-    for seed in (0, 1):
-        for precision in final:
-            torch.manual_seed(seed)
-            policy = make_policy(HOPConfig(device="cpu", train_precision=precision), ds_meta=dataset.meta)
-            initial = l1_eval(policy, batch)
-            fit(policy, batch, 30)
-            final[precision].append(l1_eval(policy, batch))
-            assert final[precision][-1] * 5 <= initial, (precision, initial, final)
-    fp32, bf16 = (sum(v) / len(v) for v in final.values())
+    for precision, seed in (("fp32", 0), ("fp32", 1), ("bf16", 0)):
+        torch.manual_seed(seed)
+        policy = make_policy(HOPConfig(device="cpu", train_precision=precision, **size), ds_meta=dataset.meta)
+        initial = l1_eval(policy, batch)
+        fit(policy, batch, 80)
+        final[precision].append(l1_eval(policy, batch))
+        assert final[precision][-1] * 5 <= initial, (precision, initial, final)
+    fp32, bf16 = sum(final["fp32"]) / 2, final["bf16"][0]
     seed_noise = abs(final["fp32"][0] - final["fp32"][1])
     assert abs(bf16 - fp32) <= seed_noise + 0.15 * fp32, final
 

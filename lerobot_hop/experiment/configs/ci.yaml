@@ -1,6 +1,8 @@
 # The whole comparison at toy size, end to end through the real commands (a few minutes on 2 cores):
-# every point-cloud arm, two checkpoints each scored on validation episodes, the selected one tested,
-# and the equal-budget test. Proves the pipeline, its protocol and its caching, not any learning result.
+# HOP pretrained and from scratch beside both baselines, two checkpoints each scored on validation
+# episodes, the selected one tested, and the equal-budget test. Proves the pipeline, its protocol and
+# its caching, not any learning result. (The hand-only arm differs from hop_pretrained only by its
+# prior's flag: the plan tests check its commands.)
 scale: ci
 corpus: {num_clips: 2, attempts: 2, chunk_size: 1}
 pretrain: {steps: 20, batch_size: 8, log_freq: 10}
@@ -14,5 +16,5 @@ tasks:
   - task: hop_grasp_lift
     num_demos: [2]
     seeds: [0]
-    arms: [hop_pretrained, hop_scratch, hand_only_pretrained, diffusion, act]
+    arms: [hop_pretrained, hop_scratch, diffusion, act]
     conditions: [nominal]
