@@ -197,8 +197,8 @@ def test_pretrained_arms_finetune_their_own_prior(tmp_path):
             prior = priors["hop" if run.arm == "hop_pretrained" else "hand_only"]
             assert prior in run.train.needs
             assert flag(run.train.command, "policy.path") == str(checkpoint(prior))
-            masked = [a for a in run.train.command if a.startswith("--policy.mask_object_observation")]
-            assert masked == (["--policy.mask_object_observation=false"] if prior is priors["hand_only"] else [])
+            unmask = ["--policy.mask_object_observation=false"] if run.arm == "hand_only_pretrained" else []
+            assert [a for a in run.train.command if a.startswith("--policy.mask_object")] == unmask
 
 
 def test_validation_seeds_must_not_overlap_test_seeds():
