@@ -1,4 +1,4 @@
-"""The PPO agent: HOP's transformer as the actor, a privileged MLP critic, and per-env history.
+"""The PPO agent: HOP's transformer as the actor and a privileged MLP critic.
 
 Actor: the `hop` policy's action mean at the last step of a 16-step normalised history, plus a
 state-independent log-std (HOP: std 0.1, 0.5 for the cabinet). Critic: MLP 512-256-128 (ELU) on the
@@ -11,14 +11,10 @@ from __future__ import annotations
 import math
 
 import torch
-from lerobot.utils.constants import OBS_STATE
 from torch import Tensor, nn
 
-from lerobot_hop.policies.hop.modeling_hop import HOPPolicy
+from lerobot_hop.policies.hop.modeling_hop import HISTORY_TOKENS, HOPPolicy
 from lerobot_hop.rl.ppo import RunningMeanStd
-
-IS_PAD = f"{OBS_STATE}_is_pad"
-TOKENS = "tokens"  # per-step (proprio, object) token pairs (B, T, 2, d): a cache while acting
 
 
 def mlp(in_dim: int, hidden: list[int], out_dim: int) -> nn.Sequential:
@@ -50,43 +46,11 @@ class ActorCritic(nn.Module):
 
     @torch.no_grad()
     def act(self, history: dict[str, Tensor], privileged: Tensor) -> tuple[Tensor, Tensor]:
-        """`forward`'s outputs from the history's cached token pairs (see `mean_action`)."""
-        return mean_action(self.policy, history), self._value(privileged, history[TOKENS][:, -1, 1])
+        """`forward`'s outputs from the history's cached token pairs (`HOPPolicy.action_from_history`):
+        a step's pair depends on that step alone, so acting encodes each observation once."""
+        action = self.policy.action_from_history(history)
+        return action, self._value(privileged, history[HISTORY_TOKENS][:, -1, 1])
 
     def _value(self, privileged: Tensor, embedding: Tensor) -> Tensor:
         critic_in = torch.cat([self.state_norm.normalize(privileged), embedding.detach()], dim=-1)
         return self.critic(critic_in).squeeze(-1)
-
-
-@torch.no_grad()
-def mean_action(policy: HOPPolicy, history: dict[str, Tensor]) -> Tensor:
-    """The policy's action mean (B, A) from a history's cached token pairs (`TOKENS`): a step's pair
-    depends on that step alone, so acting encodes each observation once, not the whole window."""
-    return policy.model.decode(history[TOKENS], history[IS_PAD], last_only=True)[:, -1]
-
-
-class ObservationHistory:
-    """The actor's last `steps` normalised observations per env, left-padded and masked at episode
-    starts exactly as `HOPPolicy.select_action` pads them (so lerobot-eval sees the same inputs)."""
-
-    def __init__(self, keys: tuple[str, ...], steps: int):
-        self.keys = keys
-        self.steps = steps
-        self.buffers: dict[str, Tensor] = {}
-
-    def push(self, obs: dict[str, Tensor], new_episode: Tensor) -> dict[str, Tensor]:
-        """Append one step (B, ...) per key; rows with `new_episode` start over. Returns (B, T, ...)."""
-        if not self.buffers:  # first call: every env starts an episode
-            new_episode = torch.ones_like(new_episode)
-            self.buffers = {k: obs[k].unsqueeze(1).repeat_interleave(self.steps, 1) for k in self.keys}
-            self.buffers[IS_PAD] = new_episode.unsqueeze(1).repeat_interleave(self.steps, 1)
-        for key in self.keys:
-            step = obs[key].unsqueeze(1)
-            window = torch.cat([self.buffers[key][:, 1:], step], dim=1)
-            window[new_episode] = step[new_episode]  # padding holds the first observation, masked
-            self.buffers[key] = window
-        pad = torch.cat([self.buffers[IS_PAD][:, 1:], torch.zeros_like(self.buffers[IS_PAD][:, :1])], dim=1)
-        pad[new_episode] = True
-        pad[:, -1] = False
-        self.buffers[IS_PAD] = pad
-        return dict(self.buffers)

@@ -15,8 +15,7 @@ from lerobot.utils.constants import OBS_STATE
 from torch import Tensor
 
 from lerobot_hop.features import ENV_AGENT_POS
-from lerobot_hop.policies.hop.modeling_hop import HOPPolicy
-from lerobot_hop.rl.agent import TOKENS, ObservationHistory, mean_action
+from lerobot_hop.policies.hop.modeling_hop import HISTORY_TOKENS, HistoryWindow, HOPPolicy
 from lerobot_hop.rl.vec_env import PRIVILEGED
 
 
@@ -47,7 +46,7 @@ class EnvStream:
         self.envs = envs
         self.preprocessor = preprocessor
         self.postprocessor = postprocessor
-        self.model = policy.model
+        self.policy = policy
         self.keys = (OBS_STATE, policy.config.object_feature_key)
         self.steps = policy.config.n_obs_steps
         self.ema_alpha = ema_alpha
@@ -56,7 +55,7 @@ class EnvStream:
         self.privileged = torch.empty(0)
 
     def reset(self, seed: int | None = None) -> None:
-        self._histories = ObservationHistory((*self.keys, TOKENS), self.steps)
+        self._histories = HistoryWindow((*self.keys, HISTORY_TOKENS), self.steps)
         self._ema = EmaTargets(self.ema_alpha) if self.ema_alpha is not None else None
         obs, info = self.envs.reset(seed=seed)
         self._observe(obs, info, np.ones(self.envs.num_envs, dtype=bool))
@@ -74,17 +73,15 @@ class EnvStream:
     def refresh(self) -> None:
         """Re-encode the windows' token pairs with the current weights (after an update)."""
         buffers = self._histories.buffers
-        buffers[TOKENS] = self._encode(*(buffers[key] for key in self.keys))
+        buffers[HISTORY_TOKENS] = self.policy.embed_steps(buffers)
         self.history = dict(buffers)
-
-    @torch.no_grad()
-    def _encode(self, state: Tensor, obj: Tensor) -> Tensor:
-        return self.model.embed_steps(state, obj)
 
     def _observe(self, obs: dict[str, np.ndarray], info: dict[str, Any], new_episode: np.ndarray) -> None:
         batch = self.preprocessor(preprocess_observation(obs))
         step = {key: batch[key] for key in self.keys}
-        step[TOKENS] = self._encode(*(value[:, None] for value in step.values()))[:, 0]
+        step[HISTORY_TOKENS] = self.policy.embed_steps({key: value[:, None] for key, value in step.items()})[
+            :, 0
+        ]
         device = batch[OBS_STATE].device
         self.history = self._histories.push(step, torch.as_tensor(new_episode, device=device))
         privileged = info[PRIVILEGED]
@@ -105,7 +102,7 @@ def evaluate_policy(stream: EnvStream, policy: HOPPolicy, episodes: int, seed: i
         active = np.ones(n, dtype=bool)
         episode_return, success = np.zeros(n), np.zeros(n, dtype=bool)
         while active.any():
-            reward, terminated, truncated, info = stream.step(mean_action(policy, stream.history))
+            reward, terminated, truncated, info = stream.step(policy.action_from_history(stream.history))
             episode_return[active] += reward[active]
             ended = (terminated | truncated) & active
             if ended.any():

@@ -21,8 +21,8 @@ from torch import Tensor
 from tqdm import tqdm
 
 from lerobot_hop.envs.configs import gym_id
-from lerobot_hop.policies.hop.modeling_hop import HOPPolicy
-from lerobot_hop.rl.agent import IS_PAD, ActorCritic
+from lerobot_hop.policies.hop.modeling_hop import HISTORY_IS_PAD, HOPPolicy
+from lerobot_hop.rl.agent import ActorCritic
 from lerobot_hop.rl.checkpoints import LAST, RL_CONFIG, RL_STATE, load_policy
 from lerobot_hop.rl.config import RLConfig
 from lerobot_hop.rl.dapg import demo_windows
@@ -66,7 +66,7 @@ class PPOTrainer:
         ppo, stream, agent = self.cfg.ppo, self.stream, self.agent
         std = agent.log_std.exp()
         stream.refresh()
-        history_keys = (*stream.keys, IS_PAD)
+        history_keys = (*stream.keys, HISTORY_IS_PAD)
         steps = []
         for _ in range(ppo.horizon):
             history, privileged = stream.history, stream.privileged
@@ -117,7 +117,7 @@ class PPOTrainer:
         advantages = batch["advantage"]
         advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
         old_std = agent.log_std.exp().detach()
-        history_keys = [*self.stream.keys, IS_PAD]
+        history_keys = [*self.stream.keys, HISTORY_IS_PAD]
         stats: dict[str, list[float]] = defaultdict(list)
         if self.demos is not None:  # a fixed set of log columns, even while the term is off
             stats["bc_loss"] = []

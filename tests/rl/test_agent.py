@@ -7,7 +7,8 @@ from lerobot.utils.constants import OBS_STATE
 from rl_helpers import reach_config, reach_trainer, tiny_actor
 
 from lerobot_hop.features import POINTCLOUD
-from lerobot_hop.rl.agent import ActorCritic, ObservationHistory
+from lerobot_hop.policies.hop.modeling_hop import HistoryWindow
+from lerobot_hop.rl.agent import ActorCritic
 from lerobot_hop.rl.env_stream import EmaTargets
 
 PRIVILEGED_DIM = 5
@@ -32,7 +33,7 @@ def _observations(n_envs: int, steps: int) -> list[dict[str, torch.Tensor]]:
 
 def test_value_gradients_do_not_reach_the_point_cloud_encoder(tmp_path):
     agent = _agent(tmp_path)
-    history = ObservationHistory((OBS_STATE, POINTCLOUD), agent.policy.config.n_obs_steps)
+    history = HistoryWindow((OBS_STATE, POINTCLOUD), agent.policy.config.n_obs_steps)
     for obs in _observations(3, 2):
         batch = history.push(obs, torch.zeros(3, dtype=torch.bool))
     mu, value = agent(batch, torch.randn(3, PRIVILEGED_DIM))
@@ -50,7 +51,7 @@ def test_history_gives_the_actions_select_action_gives(tmp_path):
     steps = policy.config.n_obs_steps + 2  # long enough to drop the oldest step
     observations = _observations(2, steps)
     restart = 3  # env 1 starts a new episode at this step
-    history = ObservationHistory((OBS_STATE, POINTCLOUD), policy.config.n_obs_steps)
+    history = HistoryWindow((OBS_STATE, POINTCLOUD), policy.config.n_obs_steps)
     batched = []
     with torch.no_grad():
         for t, obs in enumerate(observations):

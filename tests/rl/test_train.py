@@ -21,9 +21,8 @@ from rl_helpers import DEMOS_ID, TINY, reach_config, reach_trainer, write_reach_
 import lerobot_hop.rl
 from lerobot_hop.envs.configs import HopGraspLiftEnv, gym_id
 from lerobot_hop.features import ENV_AGENT_POS, ENV_ENVIRONMENT_STATE, ENV_POINTCLOUD, POINTCLOUD
-from lerobot_hop.policies.hop.modeling_hop import HOPPolicy
+from lerobot_hop.policies.hop.modeling_hop import HistoryWindow, HOPPolicy
 from lerobot_hop.policies.hop.processor_hop import make_hop_pre_post_processors
-from lerobot_hop.rl.agent import ObservationHistory
 from lerobot_hop.rl.checkpoints import load_policy, scratch_config
 from lerobot_hop.rl.config import DAPGConfig, PPOConfig, RLConfig
 from lerobot_hop.rl.dapg import demo_windows
@@ -150,7 +149,7 @@ def test_command_saves_lerobot_checkpoints_and_resumes(tmp_path):
     obs, _ = sim.reset(seed=3)
     batch = preprocessor(preprocess_observation({k: v[None] for k, v in obs.items()}))
     action = postprocessor(policy.select_action(batch))
-    history = ObservationHistory((OBS_STATE, POINTCLOUD), policy_cfg.n_obs_steps)
+    history = HistoryWindow((OBS_STATE, POINTCLOUD), policy_cfg.n_obs_steps)
     window = history.push({k: batch[k] for k in (OBS_STATE, POINTCLOUD)}, torch.ones(1, dtype=torch.bool))
     with torch.no_grad():
         mu, _ = resumed.agent.policy.action_mean_and_embedding(window)

@@ -6,7 +6,6 @@ interleaved (p_0, o_0, p_1, o_1, ...) under a causal mask, and a linear head on 
 one forward pass trains every position and the last position gives the next action at inference.
 """
 
-from collections import deque
 from functools import cache
 
 import torch
@@ -207,6 +206,40 @@ def has_fast_bf16(device_type: str) -> bool:
     return False
 
 
+HISTORY_TOKENS = "tokens"  # a window's per-step (proprio, object) token pairs (B, T, 2, d)
+HISTORY_IS_PAD = f"{OBS_STATE}_is_pad"  # (B, T): steps before the episode start (as in a training batch)
+
+
+class HistoryWindow:
+    """The last `steps` steps of B episodes running side by side, as the policy reads them: a window
+    that starts with an episode is left-padded with its first step and the padding is masked
+    (`HISTORY_IS_PAD`), as LeRobot pads a training window at an episode start. One window serves
+    `HOPPolicy.select_action` (token pairs only) and the PPO agent (the observations as well)."""
+
+    def __init__(self, keys: tuple[str, ...], steps: int):
+        self.keys = keys
+        self.steps = steps
+        self.buffers: dict[str, Tensor] = {}
+
+    def push(self, step: dict[str, Tensor], new_episode: Tensor) -> dict[str, Tensor]:
+        """Append one step (B, ...) per key; rows with `new_episode` start over. Returns (B, T, ...)."""
+        if not self.buffers:  # first call: every row starts an episode
+            new_episode = torch.ones_like(new_episode)
+            self.buffers = {k: step[k].unsqueeze(1).repeat_interleave(self.steps, 1) for k in self.keys}
+            self.buffers[HISTORY_IS_PAD] = new_episode.unsqueeze(1).repeat_interleave(self.steps, 1)
+        for key in self.keys:
+            latest = step[key].unsqueeze(1)
+            window = torch.cat([self.buffers[key][:, 1:], latest], dim=1)
+            window[new_episode] = latest[new_episode]  # padding holds the first step, masked
+            self.buffers[key] = window
+        pad = self.buffers[HISTORY_IS_PAD]
+        pad = torch.cat([pad[:, 1:], torch.zeros_like(pad[:, :1])], dim=1)
+        pad[new_episode] = True
+        pad[:, -1] = False
+        self.buffers[HISTORY_IS_PAD] = pad
+        return dict(self.buffers)
+
+
 class HOPPolicy(PreTrainedPolicy):
     """HOP's causal transformer prior as a LeRobot policy (pretraining, BC finetuning, PPO actor)."""
 
@@ -226,7 +259,7 @@ class HOPPolicy(PreTrainedPolicy):
 
     def reset(self) -> None:
         """Forget the observation history; call on every env reset."""
-        self._steps: deque[Tensor] = deque(maxlen=self.config.n_obs_steps)  # (B, 1, 2, d) token pairs
+        self._history = HistoryWindow((HISTORY_TOKENS,), self.config.n_obs_steps)
 
     def _inputs(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
         state = batch[OBS_STATE]
@@ -277,14 +310,24 @@ class HOPPolicy(PreTrainedPolicy):
         """Append one normalised observation (B, ...) to the history and return the next action (B, A).
 
         The history keeps each step's token pair, so a call encodes one observation, not the window.
-        A short history (an episode start) is the tail of a window, as padded-and-masked episode
-        starts are in training.
         """
         state, obj = self._inputs(batch)
         if obj.dim() == (2 if self.config.uses_pointcloud else 3):  # unbatched, from a single env
             obj = obj.unsqueeze(0)
-        self._steps.append(self.model.embed_steps(state[:, None], obj[:, None]))
-        return self.model.decode(torch.cat(list(self._steps), dim=1), last_only=True)[:, -1]
+        tokens = self.embed_steps({OBS_STATE: state[:, None], self.config.object_feature_key: obj[:, None]})
+        same_episode = torch.zeros(state.shape[0], dtype=torch.bool, device=state.device)
+        return self.action_from_history(self._history.push({HISTORY_TOKENS: tokens[:, 0]}, same_episode))
+
+    @torch.no_grad()
+    def embed_steps(self, batch: dict[str, Tensor]) -> Tensor:
+        """Token pairs (B, T, 2, d) of normalised observations (B, T, ...): what a `HistoryWindow`
+        caches under `HISTORY_TOKENS`, so acting encodes each observation once."""
+        return self.model.embed_steps(batch[OBS_STATE], batch[self.config.object_feature_key])
+
+    @torch.no_grad()
+    def action_from_history(self, history: dict[str, Tensor]) -> Tensor:
+        """The next normalised action (B, A) from a `HistoryWindow`'s token pairs and padding mask."""
+        return self.model.decode(history[HISTORY_TOKENS], history[HISTORY_IS_PAD], last_only=True)[:, -1]
 
     def action_mean_and_embedding(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
         """For a PPO actor/critic: normalised action mean (B, A) and the object embedding (B, d) at the
