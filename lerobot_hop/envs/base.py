@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 
 from lerobot_hop.constants import CONTROL_FPS, ROBOT_FINGERTIPS
+from lerobot_hop.envs.configs import TaskConfig
 from lerobot_hop.features import ENV_AGENT_POS, ENV_ENVIRONMENT_STATE, ENV_POINTCLOUD, NUM_POINTS
 from lerobot_hop.robot import (
     NUM_JOINTS,
@@ -46,23 +47,6 @@ RENDER_CAMERA = "task_view"  # oblique view from the robot's front right; sees o
 RENDER_CAMERA_POS = np.array([1.55, -1.0, 1.0])
 RENDER_CAMERA_TARGET = np.array([0.5, -0.05, 0.2])
 DEPTH_RANGE = (0.3, 2.5)  # metres mapped onto the uint8 depth image
-
-
-@dataclass
-class TaskConfig:
-    """Options every task accepts (gym kwargs)."""
-
-    obs_type: str = "pointcloud"  # "pointcloud_pixels" adds a uint8 depth image under "pixels"
-    render_size: tuple[int, int] = (256, 256)  # (height, width) of render() RGB frames
-    depth_size: int = 128
-    pixels_layout: str = "depth"  # see PIXELS_LAYOUTS
-    # "sim" layout: episodes (from this env's first reset) whose observations carry a rendered camera
-    # frame; later ones carry a black frame of the same shape, so unfilmed episodes don't pay for
-    # software-GL frames (lerobot-eval films its first 10 episodes).
-    camera_episodes: int = 10
-    success_hold_steps: int = 1
-    init_joint_noise: float = 0.02  # rad, uniform, added to the ready pose (palm down) at reset
-    settle_steps: int = 40  # physics steps with the robot holding still, so objects rest at reset
 
 
 @dataclass
@@ -97,9 +81,9 @@ class HopTaskEnv(gym.Env, abc.ABC):
         }
         depth = config.obs_type == "pointcloud_pixels"
         if depth or config.pixels_layout == "sim":
-            shape = (config.depth_size, config.depth_size) if depth else config.render_size
+            size = config.depth_size if depth else config.render_size
             channels = 3 if config.pixels_layout == "sim" else 1
-            spaces["pixels"] = gym.spaces.Box(0, 255, (*shape, channels), np.uint8)
+            spaces["pixels"] = gym.spaces.Box(0, 255, (size, size, channels), np.uint8)
         self.observation_space = gym.spaces.Dict(spaces)
         self.episodes_started = 0
         self._compiled: dict[str, mujoco.MjModel] = {}
@@ -205,8 +189,8 @@ class HopTaskEnv(gym.Env, abc.ABC):
         return self._observation(), result.reward, self.succeeded, False, self._info(result)
 
     def render(self) -> np.ndarray:
-        height, width = self.config.render_size
-        renderer = self._renderer("rgb", height, width)
+        size = self.config.render_size
+        renderer = self._renderer("rgb", size, size)
         renderer.update_scene(self.data, camera=RENDER_CAMERA)
         return renderer.render()
 
@@ -264,7 +248,7 @@ class HopTaskEnv(gym.Env, abc.ABC):
         """render(), for the first `camera_episodes` episodes of this env; a black frame after."""
         if self.episodes_started <= self.config.camera_episodes:
             return self.render()
-        return np.zeros((*self.config.render_size, 3), np.uint8)
+        return np.zeros((self.config.render_size, self.config.render_size, 3), np.uint8)
 
     def _depth_image(self) -> np.ndarray:
         size = self.config.depth_size

@@ -1,4 +1,9 @@
-"""LeRobot env types `hop_grasp_lift`, `hop_lift_throw`, `hop_open_cabinet`, and their gym ids.
+"""Every task option, and the LeRobot env types `hop_grasp_lift`, `hop_lift_throw`, `hop_open_cabinet`
+and their gym ids built from them.
+
+Each task's options are one dataclass (`GraspLiftConfig`, ...): the env reads it, and its LeRobot env
+type inherits it, so every option is also a `--env.<option>` flag and reaches the env through
+`gym_kwargs` (adding an option is one edit). This module imports no scene code.
 
 Importing this module (which `import lerobot_hop` does) registers both, so
 `lerobot-eval --env.type=hop_grasp_lift --policy.path=...` finds the env. The gym ids are
@@ -15,8 +20,8 @@ one-channel `observation.image` they were trained on (or drops the camera frame)
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, fields
+from typing import Any, ClassVar
 
 import gymnasium as gym
 from lerobot.configs import FeatureType, PipelineFeatureType, PolicyFeature
@@ -71,15 +76,89 @@ def _register_gym_ids() -> None:
 
 
 @dataclass
-class HopEnvConfig(EnvConfig):
-    """Shared fields; observation features mirror `lerobot_hop.features.dataset_features()`."""
+class TaskConfig:
+    """Options every task accepts."""
 
+    obs_type: str = "pointcloud"  # "pointcloud_pixels" adds a uint8 depth image under "pixels"
+    render_size: int = 256  # side of the square render() RGB frames (and the filmed camera frames)
+    depth_size: int = 128
+    pixels_layout: str = "depth"  # see envs.base.PIXELS_LAYOUTS
+    # "sim" layout: episodes (from this env's first reset) whose observations carry a rendered camera
+    # frame; later ones carry a black frame of the same shape, so unfilmed episodes don't pay for
+    # software-GL frames (lerobot-eval films its first 10 episodes).
+    camera_episodes: int = 10
+    success_hold_steps: int = 1
+    init_joint_noise: float = 0.02  # rad, uniform, added to the ready pose (palm down) at reset
+    settle_steps: int = 40  # physics steps with the robot holding still, so objects rest at reset
+
+
+@dataclass
+class GraspLiftConfig(TaskConfig):
+    """Grasp & lift (and the lifting part of lift & throw)."""
+
+    object_set: str = "train"  # "train" (HOP's six) or "heldout"
+    objects: tuple[str, ...] = ()  # explicit YCB names; overrides object_set when given
+    xy_noise: float = 0.1
+    goal_offset: tuple[float, float, float] = (0.0, 0.0, 0.45)  # relative to the table centre
+    success_radius: float = 0.1125
+    success_hold_steps: int = 50
+    disturbance: bool = False
+    lift_cap: float = 0.10
+    # reward weights
+    reach_weight: float = 1.0
+    lift_weight: float = 10.0
+    lift_bonus: float = 1.0
+    goal_weight: float = 2.0
+    goal_bonus: float = 2.0
+    velocity_weight: float = 1e-3
+
+
+@dataclass
+class LiftThrowConfig(GraspLiftConfig):
+    """Lift & throw: grasp & lift, then into the bucket."""
+
+    bucket_offset: tuple[float, float] = (0.0, -0.37)  # bucket centre relative to the table centre
+    bucket_radius: float = 0.12  # inner radius
+    bucket_height: float = 0.15
+    wall_thickness: float = 0.01
+    rest_speed: float = 0.05  # m/s: "resting"
+    success_hold_steps: int = 10
+    bucket_weight: float = 2.0
+    bucket_bonus: float = 5.0
+
+
+@dataclass
+class OpenCabinetConfig(TaskConfig):
+    """Open cabinet: the drawer, its handle, its slide."""
+
+    front_xy: tuple[float, float] = (0.78, 0.0)  # centre of the closed drawer's front face
+    xy_noise: float = 0.03
+    travel: float = 0.4
+    open_fraction: float = 0.8
+    success_hold_steps: int = 10
+    drawer_size: tuple[float, float, float] = (0.42, 0.36, 0.16)  # depth (x), width (y), height (z)
+    drawer_bottom: float = 0.06  # height of the drawer's underside above the table
+    handle_length: float = 0.16
+    handle_radius: float = 0.01
+    handle_standoff: float = 0.065  # handle axis to drawer front
+    slide_damping: float = 10.0
+    slide_friction: float = 2.0  # N
+    # reward weights
+    reach_weight: float = 1.0
+    open_weight: float = 5.0
+    open_bonus: float = 2.0
+    velocity_weight: float = 1e-3
+
+
+@dataclass
+class HopEnvConfig(EnvConfig):
+    """What the LeRobot env types add to their task's options (each type inherits both);
+    observation features mirror `lerobot_hop.features.dataset_features()`."""
+
+    # the task's options: this env type's fields too, handed to the env as its gym kwargs
+    task_options: ClassVar[type[TaskConfig]] = TaskConfig
     fps: int = CONTROL_FPS
     episode_length: int = EPISODE_LENGTH
-    obs_type: str = "pointcloud"  # or "pointcloud_pixels" (adds a depth image)
-    render_size: int = 256
-    depth_size: int = 128
-    camera_episodes: int = 10  # LeRobot >= 0.7: episodes per env filmed into the observation
     # Channels of the depth image (observation.image) the policy gets: 1, or 3 (the grey image repeated)
     # for RGB image backbones such as diffusion's ResNet.
     depth_channels: int = 1
@@ -109,18 +188,10 @@ class HopEnvConfig(EnvConfig):
     def package_name(self) -> str:
         return GYM_NAMESPACE
 
-    def _task_kwargs(self) -> dict:
-        return {}
-
     @property
     def gym_kwargs(self) -> dict:
-        return {
-            "max_episode_steps": self.episode_length,
-            "obs_type": self.obs_type,
-            "render_size": (self.render_size, self.render_size),
-            "depth_size": self.depth_size,
-            **self._task_kwargs(),
-        }
+        options = {option.name: getattr(self, option.name) for option in fields(self.task_options)}
+        return {"max_episode_steps": self.episode_length, **options}
 
     def sim_settings(self) -> dict[str, Any]:
         """LeRobot >= 0.7: a Gymnasium env of absolute joint targets, images in the "sim" layout."""
@@ -135,8 +206,7 @@ class HopEnvConfig(EnvConfig):
             "robot_type": ROBOT_TYPE,
             "kwargs": {
                 "gym_id": self.gym_id,
-                "gym_kwargs": self.gym_kwargs
-                | {"pixels_layout": "sim", "camera_episodes": self.camera_episodes},
+                "gym_kwargs": self.gym_kwargs | {"pixels_layout": "sim"},
                 "disable_env_checker": self.disable_env_checker,
             },
         }
@@ -175,35 +245,24 @@ class EnvImageToPolicyStep(ObservationProcessorStep):
         return {**features, PipelineFeatureType.OBSERVATION: observation}
 
 
-@dataclass
-class _ObjectTaskFields:
-    object_set: str = "train"  # "train" (HOP's six YCB objects) or "heldout"
-    objects: list[str] = field(default_factory=list)  # explicit YCB names, override object_set
-    disturbance: bool = False  # push the held object with a force equal to its weight
-
-    def _task_kwargs(self) -> dict:
-        return {
-            "object_set": self.object_set,
-            "objects": tuple(self.objects),
-            "disturbance": self.disturbance,
-        }
-
-
 @EnvConfig.register_subclass("hop_grasp_lift")
 @dataclass
-class HopGraspLiftEnv(_ObjectTaskFields, HopEnvConfig):
+class HopGraspLiftEnv(HopEnvConfig, GraspLiftConfig):
+    task_options: ClassVar[type[TaskConfig]] = GraspLiftConfig
     task: str | None = GYM_TASKS["hop_grasp_lift"][0]
 
 
 @EnvConfig.register_subclass("hop_lift_throw")
 @dataclass
-class HopLiftThrowEnv(_ObjectTaskFields, HopEnvConfig):
+class HopLiftThrowEnv(HopEnvConfig, LiftThrowConfig):
+    task_options: ClassVar[type[TaskConfig]] = LiftThrowConfig
     task: str | None = GYM_TASKS["hop_lift_throw"][0]
 
 
 @EnvConfig.register_subclass("hop_open_cabinet")
 @dataclass
-class HopOpenCabinetEnv(HopEnvConfig):
+class HopOpenCabinetEnv(HopEnvConfig, OpenCabinetConfig):
+    task_options: ClassVar[type[TaskConfig]] = OpenCabinetConfig
     task: str | None = GYM_TASKS["hop_open_cabinet"][0]
 
 

@@ -10,12 +10,11 @@ in a direction drawn once per episode.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import mujoco
 import numpy as np
 
-from lerobot_hop.envs.base import HopTaskEnv, StepResult, TaskConfig
+from lerobot_hop.envs.base import HopTaskEnv, StepResult
+from lerobot_hop.envs.configs import GraspLiftConfig
 from lerobot_hop.envs.objects import (
     OBJECT_SETS,
     ObjectSpec,
@@ -28,25 +27,6 @@ from lerobot_hop.features import NUM_POINTS
 
 TABLE_CENTER = np.array([0.65, 0.0, 0.0])
 GRAVITY = 9.81
-
-
-@dataclass
-class GraspLiftConfig(TaskConfig):
-    object_set: str = "train"  # "train" (HOP's six) or "heldout"
-    objects: tuple[str, ...] = ()  # explicit YCB names; overrides object_set when given
-    xy_noise: float = 0.1
-    goal_offset: tuple[float, float, float] = (0.0, 0.0, 0.45)  # relative to the table centre
-    success_radius: float = 0.1125
-    success_hold_steps: int = 50
-    disturbance: bool = False
-    lift_cap: float = 0.10
-    # reward weights
-    reach_weight: float = 1.0
-    lift_weight: float = 10.0
-    lift_bonus: float = 1.0
-    goal_weight: float = 2.0
-    goal_bonus: float = 2.0
-    velocity_weight: float = 1e-3
 
 
 class GraspLiftEnv(HopTaskEnv):

@@ -9,27 +9,14 @@ an in-bucket bonus.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import mujoco
 import numpy as np
 
-from lerobot_hop.envs.grasp_lift import TABLE_CENTER, GraspLiftConfig, GraspLiftEnv
+from lerobot_hop.envs.configs import LiftThrowConfig
+from lerobot_hop.envs.grasp_lift import TABLE_CENTER, GraspLiftEnv
 from lerobot_hop.robot.scene import WORLD_CONAFFINITY, WORLD_CONTYPE
 
 BUCKET_STAVES = 16
-
-
-@dataclass
-class LiftThrowConfig(GraspLiftConfig):
-    bucket_offset: tuple[float, float] = (0.0, -0.37)  # bucket centre relative to the table centre
-    bucket_radius: float = 0.12  # inner radius
-    bucket_height: float = 0.15
-    wall_thickness: float = 0.01
-    rest_speed: float = 0.05  # m/s: "resting"
-    success_hold_steps: int = 10
-    bucket_weight: float = 2.0
-    bucket_bonus: float = 5.0
 
 
 def add_bucket(spec: mujoco.MjSpec, cfg: LiftThrowConfig) -> None:

@@ -9,36 +9,14 @@ opening fraction, a bonus past the success threshold and a joint-velocity penalt
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import mujoco
 import numpy as np
 import trimesh
 
-from lerobot_hop.envs.base import HopTaskEnv, StepResult, TaskConfig
+from lerobot_hop.envs.base import HopTaskEnv, StepResult
+from lerobot_hop.envs.configs import OpenCabinetConfig
 from lerobot_hop.features import NUM_POINTS
 from lerobot_hop.robot.scene import WORLD_CONAFFINITY, WORLD_CONTYPE
-
-
-@dataclass
-class OpenCabinetConfig(TaskConfig):
-    front_xy: tuple[float, float] = (0.78, 0.0)  # centre of the closed drawer's front face
-    xy_noise: float = 0.03
-    travel: float = 0.4
-    open_fraction: float = 0.8
-    success_hold_steps: int = 10
-    drawer_size: tuple[float, float, float] = (0.42, 0.36, 0.16)  # depth (x), width (y), height (z)
-    drawer_bottom: float = 0.06  # height of the drawer's underside above the table
-    handle_length: float = 0.16
-    handle_radius: float = 0.01
-    handle_standoff: float = 0.065  # handle axis to drawer front
-    slide_damping: float = 10.0
-    slide_friction: float = 2.0  # N
-    # reward weights
-    reach_weight: float = 1.0
-    open_weight: float = 5.0
-    open_bonus: float = 2.0
-    velocity_weight: float = 1e-3
 
 
 def handle_local(cfg: OpenCabinetConfig) -> np.ndarray:

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from lerobot_hop.envs.base import RENDER_CAMERA_POS, RENDER_CAMERA_TARGET, TaskConfig, encode_depth, look_at
+from lerobot_hop.envs.base import RENDER_CAMERA_POS, RENDER_CAMERA_TARGET, encode_depth, look_at
+from lerobot_hop.envs.configs import TaskConfig
 from lerobot_hop.envs.grasp_lift import TABLE_CENTER
 
 NOMINAL_FOVY = 45.0  # degrees: MuJoCo's camera default, which the tasks' camera keeps

@@ -44,7 +44,8 @@ def _scene() -> RetargetScene:
 
 @pytest.fixture(scope="module")
 def task_env():
-    from lerobot_hop.envs.grasp_lift import GraspLiftConfig, GraspLiftEnv
+    from lerobot_hop.envs.configs import GraspLiftConfig
+    from lerobot_hop.envs.grasp_lift import GraspLiftEnv
 
     env = GraspLiftEnv(GraspLiftConfig(obs_type="pointcloud_pixels"))
     env.reset(seed=0)
