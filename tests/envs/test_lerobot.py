@@ -2,17 +2,21 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
 import sys
 from pathlib import Path
 
+import draccus
+import gymnasium as gym
 import numpy as np
 import pandas as pd
 import pytest
 from gl_helpers import requires_gl
 from lerobot.configs import FeatureType, NormalizationMode, PolicyFeature
+from lerobot.envs.configs import EnvConfig
 from lerobot.envs.factory import make_env, make_env_config, make_env_pre_post_processors
 from lerobot.envs.utils import env_to_policy_features, preprocess_observation
 
@@ -25,6 +29,34 @@ from lerobot_hop.robot import NUM_JOINTS
 
 ENV_TYPES = sorted(GYM_TASKS)
 LEROBOT_EVAL = Path(sys.executable).with_name("lerobot-eval")
+
+
+# one option of each task, set to a non-default value from the command line
+OPTION_FLAGS = {
+    "hop_grasp_lift": ("success_radius", "0.07", 0.07),
+    "hop_lift_throw": ("bucket_radius", "0.1", 0.1),
+    "hop_open_cabinet": ("travel", "0.3", 0.3),
+}
+
+
+@dataclasses.dataclass
+class EnvFlags:
+    env: EnvConfig
+
+
+@pytest.mark.parametrize("env_type", ENV_TYPES)
+def test_every_task_option_is_an_env_flag_that_reaches_the_env(env_type):
+    config = make_env_config(env_type)
+    options = {f.name for f in dataclasses.fields(config.task_options)}
+    assert options <= {f.name for f in dataclasses.fields(config)}
+    assert options <= set(config.gym_kwargs)
+    name, flag, value = OPTION_FLAGS[env_type]
+    parsed = draccus.parse(EnvFlags, args=[f"--env.type={env_type}", f"--env.{name}={flag}"]).env
+    env = gym.make(parsed.gym_id, **parsed.gym_kwargs)
+    try:
+        assert getattr(env.unwrapped.config, name) == value
+    finally:
+        env.close()
 
 
 @pytest.mark.parametrize("env_type", ENV_TYPES)
