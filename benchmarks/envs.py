@@ -80,9 +80,10 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--seed", type=int, default=1000)
     parser.add_argument("--json", type=Path, default=None)
+    parser.add_argument("--env-type", choices=sorted(GYM_TASKS), action="append", help="default: every task")
     args = parser.parse_args()
     results = {}
-    for env_type in sorted(GYM_TASKS):
+    for env_type in args.env_type or sorted(GYM_TASKS):
         results[env_type] = {"hold_env_steps_per_s": hold_steps_per_s(env_type)}
         results[env_type].update(expert_run(env_type, args.episodes, args.seed))
     columns = ["task", "env steps/s (hold)", "env steps/s (expert)", "expert act ms", "expert success"]

@@ -17,11 +17,13 @@ from lerobot.configs import PreTrainedConfig
 from lerobot.policies import ACTConfig, DiffusionConfig  # noqa: F401  (registers their config types)
 from lerobot.processor import PolicyProcessorPipeline
 
+from lerobot_hop.envs.configs import CONDITION_FLAGS, GYM_TASKS
 from lerobot_hop.experiment.__main__ import parse
 from lerobot_hop.experiment.config import (
     ARMS,
     BASELINE_ARMS,
     DEPTH_ARMS,
+    TASK_CONDITIONS,
     EvalConfig,
     ExperimentConfig,
     TaskRuns,
@@ -327,6 +329,15 @@ def test_unknown_arm_or_condition_is_refused():
         ExperimentConfig(tasks=[TaskRuns(arms=["hop_scratch", "resnet"])])
     with pytest.raises(ValueError, match="do not apply"):
         ExperimentConfig(tasks=[TaskRuns(task="hop_open_cabinet", conditions=["held_out"])])
+    with pytest.raises(ValueError, match="do not apply"):  # one object: no held-out set
+        ExperimentConfig(tasks=[TaskRuns(task="hop_grasp_drop", conditions=["held_out"])])
+    with pytest.raises(ValueError, match="unknown task"):
+        ExperimentConfig(tasks=[TaskRuns(task="hop_grasp_juggle")])
+
+
+def test_every_env_type_has_its_evaluation_conditions():
+    assert set(TASK_CONDITIONS) == set(GYM_TASKS)
+    assert all(set(c) <= set(CONDITION_FLAGS) and "nominal" in c for c in TASK_CONDITIONS.values())
 
 
 def test_loss_curve_reads_lerobot_train_logs(tmp_path):

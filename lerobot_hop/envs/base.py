@@ -1,4 +1,4 @@
-"""What the three HOP tasks share: robot servo stepping, observations, rendering, success counting.
+"""What the HOP tasks share: robot servo stepping, observations, rendering, success counting.
 
 A task (in dm_control's split) is a scene builder plus per-episode logic. Subclasses provide
 `_build_scene(spec, variant)` (add their bodies to the robot scene), `_variants()` (the distinct

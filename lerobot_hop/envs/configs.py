@@ -48,6 +48,7 @@ PIXELS = "pixels"
 GYM_TASKS = {  # env type -> (gym task name, entry point)
     "hop_grasp_lift": ("GraspLift-v0", "lerobot_hop.envs.grasp_lift:GraspLiftEnv"),
     "hop_lift_throw": ("LiftThrow-v0", "lerobot_hop.envs.lift_throw:LiftThrowEnv"),
+    "hop_grasp_drop": ("GraspDrop-v0", "lerobot_hop.envs.grasp_drop:GraspDropEnv"),
     "hop_open_cabinet": ("OpenCabinet-v0", "lerobot_hop.envs.open_cabinet:OpenCabinetEnv"),
 }
 
@@ -125,6 +126,24 @@ class LiftThrowConfig(GraspLiftConfig):
     success_hold_steps: int = 10
     bucket_weight: float = 2.0
     bucket_bonus: float = 5.0
+
+
+@dataclass
+class GraspDropConfig(LiftThrowConfig):
+    """Grasp & drop (the paper's real-robot task): a foam brick stacked on a block, into a bowl. The
+    bowl is lift & throw's container, low and near; resting inside it is the success."""
+
+    objects: tuple[str, ...] = ("061_foam_brick",)
+    xy_noise: float = 0.015  # the brick's place on the block (the block itself is fixed)
+    init_joint_noise: float = 0.3  # the paper's: uniform, every joint
+    base_size: tuple[float, float, float] = (0.09, 0.09, 0.06)  # the block under the brick
+    # the brick's contact: MuJoCo solref (time constant, damping ratio) and solimp, softer than the
+    # default (0.02, 1) / (0.9, 0.95, 0.001, 0.5, 2): foam gives a few millimetres under the fingers
+    object_solref: tuple[float, float] = (0.04, 1.0)
+    object_solimp: tuple[float, float, float, float, float] = (0.7, 0.95, 0.005, 0.5, 2.0)
+    bucket_offset: tuple[float, float] = (0.0, -0.27)  # the bowl, to the robot's right
+    bucket_radius: float = 0.09
+    bucket_height: float = 0.06  # a brick standing tilted against the wall still has its centre below
 
 
 @dataclass
@@ -257,6 +276,13 @@ class HopGraspLiftEnv(HopEnvConfig, GraspLiftConfig):
 class HopLiftThrowEnv(HopEnvConfig, LiftThrowConfig):
     task_options: ClassVar[type[TaskConfig]] = LiftThrowConfig
     task: str | None = GYM_TASKS["hop_lift_throw"][0]
+
+
+@EnvConfig.register_subclass("hop_grasp_drop")
+@dataclass
+class HopGraspDropEnv(HopEnvConfig, GraspDropConfig):
+    task_options: ClassVar[type[TaskConfig]] = GraspDropConfig
+    task: str | None = GYM_TASKS["hop_grasp_drop"][0]
 
 
 @EnvConfig.register_subclass("hop_open_cabinet")

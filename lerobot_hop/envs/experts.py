@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from lerobot_hop.envs.base import HopTaskEnv
+from lerobot_hop.envs.grasp_drop import GraspDropEnv
 from lerobot_hop.envs.grasp_lift import GraspLiftEnv
 from lerobot_hop.envs.ik import ArmIK
 from lerobot_hop.envs.lift_throw import LiftThrowEnv
@@ -150,7 +151,7 @@ class GraspLiftExpert(ScriptedExpert):
                 float(along.max()) + self.rim_finger_offset
             )
         else:
-            height = max(float(hull[:, 2].max()) + self.clearance, self.min_palm_height)
+            height = max(float(hull[:, 2].max()) + self.clearance, env.support_height + self.min_palm_height)
             # the thumb's inner surface just behind the object's near side
             position = np.array([centre[0], centre[1], height]) + forward * (
                 float(along.min()) - self.thumb_offset
@@ -236,6 +237,33 @@ class LiftThrowExpert(GraspLiftExpert):
         """Straight up from where the object was grasped, to carry height."""
         centre = env.object_centre()
         return env.palm_position() + np.array([0.0, 0.0, self.carry_height - centre[2]])
+
+
+class GraspDropExpert(LiftThrowExpert):
+    """Grasp the brick off its block, carry it over the bowl, lower it and open the hand."""
+
+    carry_height = 0.20  # brick centre height while carrying (the bowl's rim is at 0.06)
+    release_height = 0.11  # brick centre height when the hand opens over the bowl centre
+
+    def over_bowl(self, height: float) -> Callable[[GraspDropEnv], np.ndarray]:
+        """Palm target putting the brick's centre `height` above the bowl's centre."""
+
+        def target(env: GraspDropEnv) -> np.ndarray:
+            in_hand = env.object_centre() - env.palm_position()
+            return env.bucket_centre + np.array([0.0, 0.0, height]) - in_hand
+
+        return target
+
+    def plan(self, env: GraspDropEnv) -> tuple[np.ndarray, list[Segment]]:
+        rotation, segments, open_hand, closed_hand = self.grasp_segments(env)
+        return rotation, [
+            *segments,
+            Segment(self.carry_target, closed_hand, 25),
+            Segment(self.over_bowl(self.carry_height), closed_hand, 35),
+            Segment(self.over_bowl(self.release_height), closed_hand, 20),
+            Segment(self.over_bowl(self.release_height), open_hand, 15),
+            Segment(self.retreat_target, open_hand, 30),
+        ]
 
 
 class OpenCabinetExpert(ScriptedExpert):

@@ -90,6 +90,11 @@ class GraspLiftEnv(HopTaskEnv):
         self.disturbance_direction = direction / np.linalg.norm(direction)
         self.initial_centre_z: float | None = None
 
+    @property
+    def support_height(self) -> float:
+        """Height of the surface the object starts on (the table's)."""
+        return 0.0
+
     def object_centre(self) -> np.ndarray:
         rotation = self.data.xmat[self.object_body].reshape(3, 3)
         return self.data.xpos[self.object_body] + rotation @ self._centre_local

@@ -56,6 +56,8 @@ HELDOUT_OBJECTS: tuple[ObjectSpec, ...] = (
     ObjectSpec("077_rubiks_cube", 0.252, 0.7),
 )
 OBJECT_SETS: dict[str, tuple[ObjectSpec, ...]] = {"train": TRAIN_OBJECTS, "heldout": HELDOUT_OBJECTS}
+# Objects of one task each (grasp & drop's soft block).
+TASK_OBJECTS: tuple[ObjectSpec, ...] = (ObjectSpec("061_foam_brick", 0.028, 0.9),)
 
 
 @dataclass(frozen=True)
@@ -167,8 +169,9 @@ def collision_geoms(model: mujoco.MjModel, body_name: str = "object") -> np.ndar
 
 
 def object_spec(name: str) -> ObjectSpec:
-    """Look an object up by YCB name in either set."""
-    for obj in TRAIN_OBJECTS + HELDOUT_OBJECTS:
+    """Look an object up by YCB name in any set."""
+    known = TRAIN_OBJECTS + HELDOUT_OBJECTS + TASK_OBJECTS
+    for obj in known:
         if obj.name == name:
             return obj
-    raise KeyError(f"unknown object {name!r}; known: {[o.name for o in TRAIN_OBJECTS + HELDOUT_OBJECTS]}")
+    raise KeyError(f"unknown object {name!r}; known: {[o.name for o in known]}")

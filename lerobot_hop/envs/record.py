@@ -38,7 +38,13 @@ from lerobot_hop.datasets.export import (
     staged_directory,
 )
 from lerobot_hop.envs.configs import EPISODE_LENGTH, GYM_TASKS, PIXELS, HopEnvConfig, HopGraspLiftEnv, gym_id
-from lerobot_hop.envs.experts import GraspLiftExpert, LiftThrowExpert, OpenCabinetExpert, ScriptedExpert
+from lerobot_hop.envs.experts import (
+    GraspDropExpert,
+    GraspLiftExpert,
+    LiftThrowExpert,
+    OpenCabinetExpert,
+    ScriptedExpert,
+)
 from lerobot_hop.features import (
     ACTION,
     DEPTH_IMAGE,
@@ -57,6 +63,7 @@ NOISE_STREAM = 7  # the action-noise generator's stream beside the episode seed
 EXPERTS: dict[str, type[ScriptedExpert]] = {
     "hop_grasp_lift": GraspLiftExpert,
     "hop_lift_throw": LiftThrowExpert,
+    "hop_grasp_drop": GraspDropExpert,
     "hop_open_cabinet": OpenCabinetExpert,
 }
 

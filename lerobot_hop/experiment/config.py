@@ -28,7 +28,14 @@ PRIOR_OF_ARM = {
     "hop_depth_pretrained": "hop_depth",
 }
 PRIORS = ("hop", "hand_only", "hop_depth")
-OBJECT_TASKS = ("hop_grasp_lift", "hop_lift_throw")
+# the evaluation conditions that apply to each task (held-out objects only where the task has an
+# object set; the disturbance wherever an object is held)
+TASK_CONDITIONS = {
+    "hop_grasp_lift": CONDITIONS,
+    "hop_lift_throw": CONDITIONS,
+    "hop_grasp_drop": ("nominal", "disturbance"),
+    "hop_open_cabinet": ("nominal",),
+}
 CONFIGS_DIR = Path(__file__).parent / "configs"
 
 
@@ -166,10 +173,12 @@ class ExperimentConfig:
         if self.output_dir is None:
             self.output_dir = Path("outputs/experiment") / self.scale
         for runs in self.tasks:
+            if runs.task not in TASK_CONDITIONS:
+                raise ValueError(f"unknown task {runs.task!r}; choose from {sorted(TASK_CONDITIONS)}")
             unknown_arms = set(runs.arms) - set(ARMS)
             if unknown_arms:
                 raise ValueError(f"{runs.task}: unknown arms {sorted(unknown_arms)}; choose from {ARMS}")
-            allowed = CONDITIONS if runs.task in OBJECT_TASKS else ("nominal",)
+            allowed = TASK_CONDITIONS[runs.task]
             unknown_conditions = set(runs.conditions) - set(allowed)
             if unknown_conditions:
                 unknown = sorted(unknown_conditions)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from lerobot_hop.envs.grasp_drop import GraspDropEnv
 from lerobot_hop.envs.grasp_lift import GraspLiftEnv
 from lerobot_hop.envs.lift_throw import LiftThrowEnv
 from lerobot_hop.envs.open_cabinet import OpenCabinetEnv
@@ -9,5 +10,6 @@ from lerobot_hop.envs.open_cabinet import OpenCabinetEnv
 ENV_CLASSES = {
     "hop_grasp_lift": GraspLiftEnv,
     "hop_lift_throw": LiftThrowEnv,
+    "hop_grasp_drop": GraspDropEnv,
     "hop_open_cabinet": OpenCabinetEnv,
 }

@@ -12,7 +12,7 @@ from lerobot_hop.envs.record import EXPERTS, make_task_env, run_expert_episode
 
 # DESIGN.md / issue 6: the expert must succeed this often (measured over 50 episodes in
 # the slow test and in benchmarks/envs.py).
-SUCCESS_BARS = {"hop_grasp_lift": 0.8, "hop_lift_throw": 0.6, "hop_open_cabinet": 0.6}
+SUCCESS_BARS = {"hop_grasp_lift": 0.8, "hop_lift_throw": 0.6, "hop_grasp_drop": 0.95, "hop_open_cabinet": 0.6}
 
 
 def success_rate(env_type: str, seeds: range, **kwargs) -> float:

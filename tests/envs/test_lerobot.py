@@ -35,6 +35,7 @@ LEROBOT_EVAL = Path(sys.executable).with_name("lerobot-eval")
 OPTION_FLAGS = {
     "hop_grasp_lift": ("success_radius", "0.07", 0.07),
     "hop_lift_throw": ("bucket_radius", "0.1", 0.1),
+    "hop_grasp_drop": ("base_size", "[0.1,0.1,0.05]", (0.1, 0.1, 0.05)),
     "hop_open_cabinet": ("travel", "0.3", 0.3),
 }
 
