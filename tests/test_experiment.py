@@ -349,6 +349,22 @@ def test_loss_curve_reads_lerobot_train_logs(tmp_path):
     assert loss_curve(log, log_freq=500) == [(500, 0.035), (1000, 0.021)]
 
 
+def test_loss_curve_of_a_resumed_run_goes_on_from_its_checkpoint(tmp_path):
+    """Killed after logging step 300 past its step-200 checkpoint, resumed from 200: the resumed
+    losses are steps 300 and 400, and replace the interrupted run's step 300."""
+    line = "INFO ot_train.py:641 step:{} smpl:1K loss:{} grdn:0.9\n"
+    log = tmp_path / "train.log"
+    log.write_text(
+        "$ lerobot-train --steps=400 --save_freq=200\n"
+        + line.format(100, 0.5) + line.format(200, 0.4)
+        + "INFO ot_train.py:929 Checkpoint policy after step 200\n"
+        + line.format(300, 0.3)
+        + "$ lerobot-train --config_path=.../train_config.json --resume=true\n"
+        + line.format(300, 0.25) + line.format(400, 0.2)
+    )  # fmt: skip
+    assert loss_curve(log, log_freq=100) == [(100, 0.5), (200, 0.4), (300, 0.25), (400, 0.2)]
+
+
 def test_depth_arms_train_and_evaluate_on_depth_units_of_their_own(tmp_path):
     cfg = parse(["--scale=paper", f"--output_dir={tmp_path}"])
     units, runs = build_plan(cfg)

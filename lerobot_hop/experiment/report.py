@@ -28,16 +28,30 @@ from lerobot_hop.experiment.units import Unit
 _SELECTION_RULE = (best.__doc__ or "").rstrip(".").lower()
 
 # lerobot-train logs "step:100 smpl:6K ep:29 epch:0.58 loss:0.279 ..." every log_freq steps; it
-# prints steps >= 1000 rounded ("1K"), so a line's step is taken from its position instead.
+# prints steps >= 1000 rounded ("1K"), so a line's step is counted instead, from the run's start or
+# from the checkpoint a resumed run starts at ("Checkpoint policy after step N" when it is saved).
 LOSS = re.compile(r"\bstep:\S+ .*?\bloss:([0-9.eE+-]+)")
+CHECKPOINT = re.compile(r"Checkpoint policy after step (\d+)")
 
 
 def loss_curve(log: Path, log_freq: int) -> list[tuple[int, float]]:
-    """(step, training loss) pairs from a lerobot-train log."""
+    """(step, training loss) pairs from a lerobot-train log. A resumed run (the unit runner appends
+    its `$ command` line to the log) goes on from the last checkpoint, and its losses replace those
+    the interrupted run logged past that checkpoint."""
     if not log.exists():
         return []
-    losses = [float(m.group(1)) for m in LOSS.finditer(log.read_text(errors="replace"))]
-    return [((i + 1) * log_freq, loss) for i, loss in enumerate(losses)]
+    curve: dict[int, float] = {}
+    step = checkpointed = commands = 0
+    for line in log.read_text(errors="replace").replace("\r", "\n").splitlines():
+        if line.startswith("$ "):
+            commands += 1
+            step = checkpointed if commands > 1 else 0
+        elif match := CHECKPOINT.search(line):
+            checkpointed = int(match.group(1))
+        for match in LOSS.finditer(line):
+            step += log_freq
+            curve[step] = float(match.group(1))
+    return sorted(curve.items())
 
 
 def episode_successes(info_path: Path) -> list[bool]:
