@@ -352,29 +352,36 @@ def run_units_of(
 
 
 def build_plan(cfg: ExperimentConfig) -> tuple[list[Unit], list[Run]]:
-    """All units in a runnable order (inputs first), and the BC runs they make up.
+    """All units in a runnable order (each unit's inputs before it), and the BC runs they make up.
 
     Every run's nominal test comes first, in config order (so the cells listed first finish first);
-    the other conditions and the equal-budget tests follow the whole grid."""
+    a corpus, prior or demo set comes just before the first run that reads it (so a setting listed
+    last, e.g. depth, builds its inputs only then); the other conditions and the equal-budget tests
+    follow the whole grid."""
     corpora = {depth: corpus_unit(cfg, depth) for depth in (False, True)}
     priors = {prior: prior_unit(cfg, prior, corpora[prior == "hop_depth"]) for prior in cfg.priors}
-    needed = [corpus for depth, corpus in corpora.items() if any((p == "hop_depth") == depth for p in priors)]
-    units, later = needed + list(priors.values()), []
+    units: list[Unit] = []
+    planned: set[Path] = set()
+
+    def add(unit: Unit) -> None:
+        for need in unit.needs:
+            if need.workdir not in planned:
+                add(need)
+        units.append(unit)
+        planned.add(unit.workdir)
+
+    later: list[Unit] = []
     runs: list[Run] = []
     for task_runs in cfg.tasks:
-        observations = [
-            o for o in ("pointcloud", "depth") if any(observation_of(a) == o for a in task_runs.arms)
-        ]
         for num_demos in task_runs.num_demos:
             for seed in task_runs.seeds:
-                demos = {o: demos_unit(cfg, task_runs.task, num_demos, seed, o) for o in observations}
-                units += demos.values()
                 for arm in task_runs.arms:
-                    arm_demos = demos[observation_of(arm)]
-                    run = run_units_of(cfg, task_runs, arm, num_demos, seed, arm_demos, priors)
-                    units += [run.train, *run.validations.values(), *([run.select] if run.select else [])]
-                    units += [unit for condition, unit in run.evals.items() if condition == "nominal"]
-                    later += [unit for condition, unit in run.evals.items() if condition != "nominal"]
+                    demos = demos_unit(cfg, task_runs.task, num_demos, seed, observation_of(arm))
+                    run = run_units_of(cfg, task_runs, arm, num_demos, seed, demos, priors)
+                    for unit in [run.train, *run.validations.values(), *([run.select] if run.select else [])]:
+                        add(unit)
+                    for condition, unit in run.evals.items():
+                        (add if condition == "nominal" else later.append)(unit)
                     later += [run.equal_budget] if run.equal_budget else []
                     runs.append(run)
     return units + later, runs
