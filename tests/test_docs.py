@@ -1,15 +1,17 @@
 """Every command the README and docs/ show exists: each project entry point in their fenced command
-blocks answers `--help`, and each `make` target is in the Makefile. LeRobot's own commands
-(lerobot-train, lerobot-eval), pip and torchrun are run by the tests of what they train and install.
+blocks (and each console script pyproject.toml declares) answers `--help`, and each `make` target is
+in the Makefile. LeRobot's own commands (lerobot-train, lerobot-eval), pip and torchrun are run by
+the tests of what they train and install.
 """
 
 from __future__ import annotations
 
+import importlib
 import re
 import runpy
 import shlex
 import sys
-from importlib.metadata import entry_points
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -18,6 +20,9 @@ ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 BIN = Path(sys.executable).parent
 FENCE = re.compile(r"```(?:bash|sh|console|shell)?\n(.*?)```", re.S)
+# the console scripts as pyproject.toml declares them (not as installed: a new one is checked before
+# the package is reinstalled)
+SCRIPTS = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
 NOT_OURS = {"lerobot-train", "lerobot-eval", "lerobot-dataset-viz", "pip", "torchrun", "git", "cd", "export"}
 
 
@@ -50,7 +55,9 @@ def entry_point(tokens: list[str]) -> tuple[str, str] | None:
 
 
 SHOWN = [tokens for page in PAGES for tokens in commands(page)]
-ENTRY_POINTS = sorted({e for tokens in SHOWN if (e := entry_point(tokens))})
+ENTRY_POINTS = sorted(
+    {e for tokens in SHOWN if (e := entry_point(tokens))} | {("script", s) for s in SCRIPTS}
+)
 
 
 def test_the_pages_show_commands():
@@ -78,8 +85,9 @@ def test_every_project_command_answers_help(kind, target, monkeypatch, capsys):
         elif kind == "path":
             runpy.run_path(str(ROOT / target), run_name="__main__")
         else:
-            (script,) = entry_points(group="console_scripts", name=target)
-            sys.exit(script.load()())
+            assert target in SCRIPTS, f"{target} is not a console script of pyproject.toml"
+            module, function = SCRIPTS[target].split(":")
+            sys.exit(getattr(importlib.import_module(module), function)())
     assert exit_info.value.code in (0, None), capsys.readouterr().err[-500:]
     assert "usage" in capsys.readouterr().out.lower()
 

@@ -16,7 +16,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "lerobot_hop"
 # bottom to top; a part may import any part of a lower layer (the package's own __init__ registers
 # the envs and the policy, and sits above them all)
 LAYERS = (
-    {"constants"},
+    {"constants", "choices"},
     {"robot"},
     {"features"},
     {"datasets", "contact_sheet"},
