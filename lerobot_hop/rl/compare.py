@@ -2,83 +2,158 @@
 DAPG on demonstrations), then the robustness of the finetuned policies: train every arm x seed,
 evaluate, aggregate.
 
-python -m lerobot_hop.rl.compare --config lerobot_hop/rl/configs/cpu.yaml \\
-    --policy-path PRIOR/pretrained_model [--seeds 0 1 2] [--jobs 2] [--out outputs/rl_compare] \\
-    [--results results/cpu/rl.json] [--success-thresholds 0.2] [--return-thresholds R ...] \\
-    [--robustness-episodes 8] [--arms hop scratch scratch_ema dapg --dapg-root CORPUS/dataset]
-    [--dry-run] [-- extra flags for every run, e.g. --total_env_steps=30000]
+    hop-rl-compare --config_path=lerobot_hop/rl/configs/cpu.yaml --policy_path=PRIOR/pretrained_model \\
+        [--seeds='[0,1,2]'] [--jobs=2] [--output_dir=outputs/rl_compare] \\
+        [--results=results/cpu/rl.json] [--success_thresholds='[0.2]'] [--return_thresholds='[R,...]'] \\
+        [--robustness_episodes=8] [--arms='[hop,scratch,scratch_ema,dapg]' --dapg_root=CORPUS/dataset] \\
+        [--dry_run=true] [-- extra flags for every run, e.g. --total_env_steps=30000]
 
-Every run is a cached unit (`lerobot_hop.experiment.units`): `python -m lerobot_hop.rl` in its own
-process under OUT/<arm>/seed<k>, then one `python -m lerobot_hop.rl.evaluate` of its last checkpoint
-per condition: nominal, a weight-equal force on the held object, the held-out objects (the same
-episode seeds for every arm), in OUT/<arm>/seed<k>/robustness/<condition>. Finished units are
-skipped and an interrupted run resumes from its last checkpoint, so rerunning the command continues;
-`--jobs` runs that many units side by side. RESULTS gets, per arm and seed, the eval curves (env
-steps, success, return), the env steps to reach each threshold (null: not reached), and the
-robustness numbers; beside it a plot of the curves and a markdown table.
+(= `python -m lerobot_hop.rl.compare`). `--config_path` is the runs' `hop-rl` config (a scale file),
+and the flags after `--` are `hop-rl` flags for every run. Every run is a cached unit
+(`lerobot_hop.experiment.units`): `python -m lerobot_hop.rl` (`hop-rl`) in its own process under
+OUTPUT_DIR/<arm>/seed<k>, then one `python -m lerobot_hop.rl.evaluate` (`hop-rl-evaluate`) of its last
+checkpoint per condition: nominal, a weight-equal force on the held
+object, the held-out objects (the same episode seeds for every arm), in
+OUTPUT_DIR/<arm>/seed<k>/robustness/<condition>. Finished units are skipped and an interrupted run
+resumes from its last checkpoint, so rerunning the command continues; `--jobs` runs that many units
+side by side. RESULTS gets, per arm and seed, the eval curves (env steps, success, return), the env
+steps to reach each threshold (null: not reached), and the robustness numbers; beside it a plot of
+the curves and a markdown table.
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import shlex
 import sys
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import draccus
 import numpy as np
 
+from lerobot_hop.choices import Choice, listed
 from lerobot_hop.envs.configs import CONDITION_FLAGS, CONDITIONS
 from lerobot_hop.experiment.units import Unit, run_units
 from lerobot_hop.rl.config import RLConfig
 from lerobot_hop.rl.evaluate import RESULT, split_overrides
 
+RL_CONFIG = Path("lerobot_hop/rl/configs/cpu.yaml")  # the runs' hop-rl config unless --config_path
+
+
+class Arm(Choice):
+    hop = "hop"  # the prior, finetuned
+    scratch = "scratch"  # the same network from scratch
+    scratch_ema = "scratch_ema"  # from scratch, in the EMA action space
+    dapg = "dapg"  # from scratch, with DAPG's BC term on demonstrations (--dapg_root)
+
+
 ARMS = {  # arm -> flags of `python -m lerobot_hop.rl` ("dapg" adds the demonstrations' flags)
-    "hop": ["--init=prior"],
-    "scratch": ["--init=scratch"],
-    "scratch_ema": ["--init=scratch", "--action_space=ema"],
-    "dapg": ["--init=scratch"],
+    Arm.hop: ["--init=prior"],
+    Arm.scratch: ["--init=scratch"],
+    Arm.scratch_ema: ["--init=scratch", "--action_space=ema"],
+    Arm.dapg: ["--init=scratch"],
 }
-DEFAULT_ARMS = ["hop", "scratch", "scratch_ema"]
+DEFAULT_ARMS = [Arm.hop, Arm.scratch, Arm.scratch_ema]
 
 
-def train_command(args: argparse.Namespace, arm: str, seed: int, extra: list[str]) -> list[str]:
-    run_dir = args.out / arm / f"seed{seed}"
-    command = [sys.executable, "-m", "lerobot_hop.rl", f"--config_path={args.config}"]
+@dataclass
+class CompareConfig:
+    """`--config_path` is the runs' hop-rl config (default lerobot_hop/rl/configs/cpu.yaml); the flags
+    after `--` are hop-rl flags for every run, e.g. `-- --total_env_steps=30000`."""
+
+    policy_path: str  # the prior (a hop pretrained_model folder); scratch arms take its config and scaling
+    # the arms to train, each from every seed
+    arms: list[Arm] = field(default_factory=lambda: list(DEFAULT_ARMS), metadata=listed(Arm, many=True))
+    dapg_root: str | None = None  # demonstrations for the dapg arm (e.g. the retargeted corpus)
+    dapg_repo_id: str = "local/hop"  # their repo id
+    seeds: list[int] = field(default_factory=lambda: [0, 1, 2])  # one run per arm and seed
+    output_dir: Path = Path("outputs/rl_compare")  # the runs: OUTPUT_DIR/<arm>/seed<k>
+    results: Path = Path("results/cpu/rl.json")  # the results; the table (.md) and the plot (.png) beside it
+    success_thresholds: list[float] = field(default_factory=lambda: [0.2])  # eval success: steps to each
+    return_thresholds: list[float] = field(default_factory=list)  # eval return: steps to each
+    robustness_episodes: int = 8  # episodes per robustness condition of each final checkpoint
+    jobs: int = 1  # units side by side (each gets cores / jobs threads)
+    dry_run: bool = False  # print the commands of the units to run, and stop
+    # not flags: what `parse` splits off the command line (--config_path, the flags after --)
+    rl_config: Path = field(default=RL_CONFIG, init=False)
+    train_overrides: list[str] = field(default_factory=list, init=False)
+
+    def __post_init__(self) -> None:
+        for name in ("arms", "seeds"):
+            if not getattr(self, name):
+                raise ValueError(f"{name} is empty: give at least one")
+        if Arm.dapg in self.arms and not self.dapg_root:
+            raise ValueError(f"arms={self.arms} has dapg, which needs --dapg_root (its demonstrations)")
+        for name in ("jobs", "robustness_episodes"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+
+
+def parse(argv: list[str]) -> CompareConfig:
+    """`[flags] [--config_path=FILE] [-- hop-rl flags]`: the flags are CompareConfig's; FILE and the
+    hop-rl flags are the runs' (`rl_config`, `train_overrides`)."""
+    own, overrides = split_overrides(argv)
+    rest, config_path = [], None
+    args = iter(own)
+    for arg in args:
+        if arg == "--config_path":
+            config_path = next(args, None)
+        elif arg.startswith("--config_path="):
+            config_path = arg.split("=", 1)[1]
+        else:
+            rest.append(arg)
+    if "--config_path" in own and config_path is None:
+        raise SystemExit("--config_path needs a value: the runs' hop-rl config file")
+    cfg = draccus.parse(CompareConfig, args=rest)
+    cfg.rl_config = Path(config_path) if config_path else RL_CONFIG
+    cfg.train_overrides = overrides
+    return cfg
+
+
+def train_command(cfg: CompareConfig, arm: Arm, seed: int) -> list[str]:
+    run_dir = cfg.output_dir / arm / f"seed{seed}"
+    command = [sys.executable, "-m", "lerobot_hop.rl", f"--config_path={cfg.rl_config}"]
     # every arm gets the prior's path: scratch arms take only its config and action scaling from it,
     # so the arms differ in their initial weights (and action space) alone
-    command += [*ARMS[arm], f"--policy_path={args.policy_path}", f"--seed={seed}", f"--output_dir={run_dir}"]
-    if arm == "dapg":
-        command += [f"--dapg.dataset_root={args.dapg_root}", f"--dapg.repo_id={args.dapg_repo_id}"]
-    command += extra
+    command += [*ARMS[arm], f"--policy_path={cfg.policy_path}", f"--seed={seed}", f"--output_dir={run_dir}"]
+    if arm == Arm.dapg:
+        command += [f"--dapg.dataset_root={cfg.dapg_root}", f"--dapg.repo_id={cfg.dapg_repo_id}"]
+    command += cfg.train_overrides
     if (run_dir / "checkpoints" / "last").exists():
         command.append("--resume=true")
     return command
 
 
-def conditions(args: argparse.Namespace, extra: list[str]) -> dict[str, list[str]]:
+def conditions(cfg: CompareConfig) -> dict[str, list[str]]:
     """The robustness conditions that exist for the task (the cabinet has no object to push)."""
-    cfg = draccus.parse(RLConfig, config_path=args.config, args=[f"--policy_path={args.policy_path}", *extra])
+    rl = draccus.parse(
+        RLConfig, config_path=cfg.rl_config, args=[f"--policy_path={cfg.policy_path}", *cfg.train_overrides]
+    )
     return {
-        name: flags for name, flags in CONDITION_FLAGS.items() if not flags or hasattr(cfg.env, "object_set")
+        name: flags for name, flags in CONDITION_FLAGS.items() if not flags or hasattr(rl.env, "object_set")
     }
 
 
-def plan(args: argparse.Namespace, extra: list[str]) -> dict[tuple[str, int], tuple[Unit, dict[str, Unit]]]:
+def evaluate_command(cfg: CompareConfig, run_dir: Path, workdir: Path, overrides: list[str]) -> list[str]:
+    """`python -m lerobot_hop.rl.evaluate` of a run's last checkpoint under a condition's overrides."""
+    command = [sys.executable, "-m", "lerobot_hop.rl.evaluate", f"--run_dir={run_dir}"]
+    return [*command, f"--output_dir={workdir}", f"--episodes={cfg.robustness_episodes}", "--", *overrides]
+
+
+def plan(cfg: CompareConfig) -> dict[tuple[Arm, int], tuple[Unit, dict[str, Unit]]]:
     """(arm, seed) -> its training unit and its evaluation unit per robustness condition."""
-    evaluations = conditions(args, extra)
+    evaluations = conditions(cfg)
     units = {}
-    for arm in args.arms:
-        for seed in args.seeds:
-            run_dir = args.out / arm / f"seed{seed}"
-            train = Unit(f"ppo {arm} s{seed}", train_command(args, arm, seed, extra), run_dir, resumes=True)
+    for arm in cfg.arms:
+        for seed in cfg.seeds:
+            run_dir = cfg.output_dir / arm / f"seed{seed}"
+            train = Unit(f"ppo {arm} s{seed}", train_command(cfg, arm, seed), run_dir, resumes=True)
             evals = {}
             for name, overrides in evaluations.items():
                 workdir = run_dir / "robustness" / name
-                command = [sys.executable, "-m", "lerobot_hop.rl.evaluate", str(run_dir), f"--out={workdir}"]
-                command += [f"--episodes={args.robustness_episodes}", "--", *overrides]
+                command = evaluate_command(cfg, run_dir, workdir, overrides)
                 evals[name] = Unit(f"eval {arm} s{seed} {name}", command, workdir, needs=(train,))
             units[arm, seed] = (train, evals)
     return units
@@ -213,60 +288,36 @@ def plot(runs: dict[str, dict[str, dict]], path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    parser.add_argument("--config", type=Path, default=Path("lerobot_hop/rl/configs/cpu.yaml"))
-    parser.add_argument("--policy-path", required=True)
-    parser.add_argument("--arms", nargs="+", default=DEFAULT_ARMS, choices=list(ARMS))
-    parser.add_argument("--dapg-root", help="demonstrations for the dapg arm (e.g. the retargeted corpus)")
-    parser.add_argument("--dapg-repo-id", default="local/hop")
-    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
-    parser.add_argument("--out", type=Path, default=Path("outputs/rl_compare"))
-    parser.add_argument("--results", type=Path, default=Path("results/cpu/rl.json"))
-    parser.add_argument("--success-thresholds", nargs="*", type=float, default=[0.2])
-    parser.add_argument("--return-thresholds", nargs="*", type=float, default=[])
-    parser.add_argument("--robustness-episodes", type=int, default=8)
-    parser.add_argument(
-        "--jobs", type=int, default=1, help="units side by side (each gets cores / jobs threads)"
-    )
-    parser.add_argument("--dry-run", action="store_true", help="print the commands of the units to run")
-    own, extra = split_overrides(sys.argv[1:] if argv is None else argv)
-    args = parser.parse_args(own)
-    if "dapg" in args.arms and not args.dapg_root:
-        parser.error("the dapg arm needs --dapg-root")
-
-    units = plan(args, extra)
+    cfg = parse(sys.argv[1:] if argv is None else argv)
+    units = plan(cfg)
     every_unit = [unit for train, evals in units.values() for unit in (train, *evals.values())]
-    if args.dry_run:
+    if cfg.dry_run:
         for unit in every_unit:
             if not unit.done.exists():
                 print(shlex.join(unit.command))
         return
-    outcomes = run_units(every_unit, args.jobs)
+    outcomes = run_units(every_unit, cfg.jobs)
     failed = [outcome.unit.name for outcome in outcomes if not outcome.unit.done.exists()]
     if failed:
         raise SystemExit(f"not finished (see their logs): {', '.join(failed)}; rerun to continue")
-    runs: dict[str, dict[str, dict]] = {arm: {} for arm in args.arms}
+    runs: dict[str, dict[str, dict]] = {str(arm): {} for arm in cfg.arms}
     for (arm, seed), (train, evals) in units.items():
         curve = eval_curve(train.workdir)
         run = {"curve": curve, "steps_to": {}}
-        for key, thresholds in (("success", args.success_thresholds), ("return", args.return_thresholds)):
+        for key, thresholds in (("success", cfg.success_thresholds), ("return", cfg.return_thresholds)):
             for threshold in thresholds:
                 steps = steps_to_threshold(curve["env_steps"], curve[key], threshold)
                 run["steps_to"][threshold_label(key, threshold)] = steps
         run["robustness"] = {
             name: json.loads((unit.workdir / RESULT).read_text()) for name, unit in evals.items()
         }
-        runs[arm][f"seed{seed}"] = run
+        runs[str(arm)][f"seed{seed}"] = run
     summary = summarise(runs)
-    args.results.parent.mkdir(parents=True, exist_ok=True)
-    thresholds = {"success": args.success_thresholds, "return": args.return_thresholds}
-    args.results.write_text(
-        json.dumps({"thresholds": thresholds, "runs": runs, "summary": summary}, indent=2)
-    )
-    args.results.with_suffix(".md").write_text(markdown_tables(summary))
-    plot(runs, args.results.with_suffix(".png"))
+    cfg.results.parent.mkdir(parents=True, exist_ok=True)
+    thresholds = {"success": cfg.success_thresholds, "return": cfg.return_thresholds}
+    cfg.results.write_text(json.dumps({"thresholds": thresholds, "runs": runs, "summary": summary}, indent=2))
+    cfg.results.with_suffix(".md").write_text(markdown_tables(summary))
+    plot(runs, cfg.results.with_suffix(".png"))
     print(markdown_tables(summary))
 
 

@@ -1,17 +1,18 @@
 """Score a PPO run's last checkpoint, in its own action space, on its task under env overrides.
 
-python -m lerobot_hop.rl.evaluate RUN_DIR --out DIR [--episodes 8] [--seed S] [-- --env.disturbance=true]
+    hop-rl-evaluate --run_dir=RUN_DIR --output_dir=DIR [--episodes=8] [--seed=S] [-- --env.disturbance=true]
 
-Writes DIR/eval.json (success, return, episodes). The deterministic mean-action episodes are those of
-the run's periodic evaluation; EMA runs are scored through their smoothed action space, which
-`lerobot-eval` would not apply. `compare` runs one of these per run and robustness condition.
+(= `python -m lerobot_hop.rl.evaluate`). The flags after `--` are `hop-rl` flags applied to the run's
+own config. Writes DIR/eval.json (success, return, episodes). The deterministic mean-action episodes
+are those of the run's periodic evaluation; EMA runs are scored through their smoothed action space,
+which `lerobot-eval` would not apply. `compare` runs one of these per run and robustness condition.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import draccus
@@ -26,7 +27,7 @@ RESULT = "eval.json"
 
 
 def split_overrides(argv: list[str]) -> tuple[list[str], list[str]]:
-    """`[own flags] -- [flags passed on to python -m lerobot_hop.rl]` split at the first `--`."""
+    """`[own flags] -- [flags passed on to hop-rl]` split at the first `--`."""
     if "--" not in argv:
         return argv, []
     cut = argv.index("--")
@@ -49,23 +50,28 @@ def evaluate_run(run_dir: Path, overrides: list[str], episodes: int, seed: int) 
         envs.close()
 
 
+@dataclass
+class EvaluateConfig:
+    """Flags after `--` are `hop-rl` flags applied to the run's config, e.g. `-- --env.disturbance=true`."""
+
+    run_dir: Path  # a `hop-rl` run (its --output_dir), with checkpoints/last
+    output_dir: Path  # eval.json is written here
+    episodes: int = 8  # deterministic mean-action episodes
+    seed: int = 2_000_000  # first episode's seed (apart from training's)
+
+    def __post_init__(self) -> None:
+        if self.episodes < 1:
+            raise ValueError(f"episodes must be >= 1, got {self.episodes}")
+        if not (Path(self.run_dir) / "checkpoints" / "last").exists():
+            raise ValueError(f"run_dir={self.run_dir}: no checkpoints/last to evaluate")
+
+
 def main(argv: list[str] | None = None) -> None:
     own, overrides = split_overrides(sys.argv[1:] if argv is None else argv)
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    parser.add_argument("run_dir", type=Path)
-    parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--episodes", type=int, default=8)
-    parser.add_argument(
-        "--seed", type=int, default=2_000_000, help="first episode's seed (apart from training's)"
-    )
-    args = parser.parse_args(own)
-    if not (args.run_dir / "checkpoints" / "last").exists():
-        raise SystemExit(f"{args.run_dir}: no checkpoints/last to evaluate")
-    result = {"overrides": overrides, **evaluate_run(args.run_dir, overrides, args.episodes, args.seed)}
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / RESULT).write_text(json.dumps(result, indent=2))
+    cfg = draccus.parse(EvaluateConfig, args=own)
+    result = {"overrides": overrides, **evaluate_run(cfg.run_dir, overrides, cfg.episodes, cfg.seed)}
+    cfg.output_dir.mkdir(parents=True, exist_ok=True)
+    (cfg.output_dir / RESULT).write_text(json.dumps(result, indent=2))
     print(json.dumps(result))
 
 

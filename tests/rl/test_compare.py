@@ -1,8 +1,21 @@
 """The comparison driver: thresholds, the per-arm summary, the run plan, robustness evaluation."""
 
-import pytest
+import shlex
 
-from lerobot_hop.rl.compare import main, markdown_tables, plot, steps_to_threshold, summarise
+import draccus
+import pytest
+from draccus.utils import DecodingError, ParsingError
+
+from lerobot_hop.rl.compare import (
+    RL_CONFIG,
+    main,
+    markdown_tables,
+    parse,
+    plot,
+    steps_to_threshold,
+    summarise,
+)
+from lerobot_hop.rl.evaluate import EvaluateConfig, split_overrides
 
 
 def test_steps_to_threshold_is_the_first_evaluation_reaching_it():
@@ -50,12 +63,10 @@ def test_plan_trains_each_arm_and_seed_resumes_and_skips(tmp_path, capsys):
     (tmp_path / "scratch_ema" / "seed0" / "unit_done.json").write_text("{}")
     main(
         [
-            "--policy-path=P",
-            f"--out={tmp_path}",
-            "--seeds",
-            "0",
-            "1",
-            "--dry-run",
+            "--policy_path=P",
+            f"--output_dir={tmp_path}",
+            "--seeds=[0,1]",
+            "--dry_run=true",
             "--",
             "--total_env_steps=9",
         ]
@@ -79,11 +90,10 @@ def test_plan_trains_each_arm_and_seed_resumes_and_skips(tmp_path, capsys):
 def test_the_cabinet_is_evaluated_nominally_only(tmp_path, capsys):
     main(
         [
-            "--policy-path=P",
-            f"--out={tmp_path}",
-            "--seeds",
-            "0",
-            "--dry-run",
+            "--policy_path=P",
+            f"--output_dir={tmp_path}",
+            "--seeds=[0]",
+            "--dry_run=true",
             "--",
             "--env.type=hop_open_cabinet",
         ]
@@ -93,20 +103,59 @@ def test_the_cabinet_is_evaluated_nominally_only(tmp_path, capsys):
 
 
 def test_dapg_arm_needs_and_gets_its_demonstrations(tmp_path, capsys):
-    with pytest.raises(SystemExit):
-        main(["--policy-path=P", "--arms", "dapg", "--dry-run"])
+    with pytest.raises(ParsingError) as error:
+        main(["--policy_path=P", "--arms=[dapg]", "--dry_run=true"])
+    assert "dapg_root" in str(error.value.__cause__)
     main(
         [
-            "--policy-path=P",
-            f"--out={tmp_path}",
-            "--arms",
-            "dapg",
-            "--dapg-root=D",
-            "--seeds",
-            "0",
-            "--dry-run",
+            "--policy_path=P",
+            f"--output_dir={tmp_path}",
+            "--arms=[dapg]",
+            "--dapg_root=D",
+            "--seeds=[0]",
+            "--dry_run=true",
         ]
     )
     command, *evaluations = capsys.readouterr().out.splitlines()
     assert len(evaluations) == 3
     assert "--init=scratch" in command and "--dapg.dataset_root=D" in command
+
+
+def test_config_path_and_the_flags_after_the_separator_are_the_runs(tmp_path, capsys):
+    cfg = parse(["--policy_path=P", "--arms=[scratch_ema]", "--", "--total_env_steps=9"])
+    assert cfg.rl_config == RL_CONFIG and cfg.train_overrides == ["--total_env_steps=9"]
+    paper = "lerobot_hop/rl/configs/paper.yaml"
+    for given in (["--config_path", paper], [f"--config_path={paper}"]):
+        main([*given, "--policy_path=P", f"--output_dir={tmp_path}", "--seeds=[3]", "--dry_run=true"])
+        commands = capsys.readouterr().out.splitlines()
+        assert sum(f"--config_path={paper}" in c for c in commands) == 3  # the three arms' runs
+        (evaluation,) = [
+            c
+            for c in commands
+            if "rl.evaluate" in c and "scratch_ema" in c and c.endswith("-- --env.disturbance=true")
+        ]
+        run_dir = tmp_path / "scratch_ema" / "seed3"
+        assert f"--run_dir={run_dir} --output_dir={run_dir / 'robustness' / 'disturbance'}" in evaluation
+    # the evaluation's command line is one the evaluation command parses
+    (run_dir / "checkpoints" / "last").mkdir(parents=True)
+    own, overrides = split_overrides(shlex.split(evaluation)[3:])
+    cfg = draccus.parse(EvaluateConfig, args=own)
+    assert (cfg.run_dir, cfg.episodes, overrides) == (run_dir, 8, ["--env.disturbance=true"])
+
+
+def test_unknown_arms_and_bad_counts_name_the_field_the_value_and_the_choices():
+    with pytest.raises(
+        DecodingError, match=r"(?s)arms.*'ppo' is not one of \['hop', 'scratch', 'scratch_ema', 'dapg'\]"
+    ):
+        parse(["--policy_path=P", "--arms=[hop,ppo]"])
+    with pytest.raises(ParsingError) as error:
+        parse(["--policy_path=P", "--jobs=0"])
+    assert "jobs must be >= 1, got 0" in str(error.value.__cause__)
+
+
+def test_evaluation_needs_a_run_with_a_last_checkpoint(tmp_path):
+    from lerobot_hop.rl.evaluate import main as evaluate_main
+
+    with pytest.raises(ParsingError) as error:
+        evaluate_main([f"--run_dir={tmp_path}", f"--output_dir={tmp_path / 'out'}", "--", "--seed=1"])
+    assert f"run_dir={tmp_path}: no checkpoints/last" in str(error.value.__cause__)

@@ -156,7 +156,9 @@ def test_command_saves_lerobot_checkpoints_and_resumes(tmp_path):
     torch.testing.assert_close(action, postprocessor(mu))
 
     # the checkpoint scored offline on the run's own evaluation episodes gives its last evaluation
-    evaluate_main([str(tmp_path), f"--out={tmp_path / 'scored'}", "--episodes=1", "--seed=1000000"])
+    evaluate_main(
+        [f"--run_dir={tmp_path}", f"--output_dir={tmp_path / 'scored'}", "--episodes=1", "--seed=1000000"]
+    )
     scored = json.loads((tmp_path / "scored" / "eval.json").read_text())
     assert scored["eval_episodes"] == 1
     assert scored["eval_return"] == pytest.approx(float(_rows(tmp_path / "eval.csv")[-1]["eval_return"]))

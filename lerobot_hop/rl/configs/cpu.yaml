@@ -1,6 +1,6 @@
 # CPU scale (2 shared cores): grasp & lift, 4 subprocess envs, rollouts of 4 x 16 steps, 50k env steps
-# (~17 min with evaluations at ~80 loop steps/s, two runs side by side on one thread each: compare
-# --jobs 2 trains the 9 runs in ~1.5 h). Arms: --init=prior --policy_path=PRIOR/pretrained_model;
+# (~17 min with evaluations at ~80 loop steps/s, two runs side by side on one thread each:
+# hop-rl-compare --jobs=2 trains the 9 runs in ~1.5 h). Arms: --init=prior --policy_path=PRIOR/pretrained_model;
 # --init=scratch; --init=scratch --action_space=ema. Seeds: --seed=0,1,2. PPO as HOP's except the
 # batch, scaled to 4 envs (HOP: 512 envs x 10 steps in minibatches of 512).
 env:
