@@ -1,7 +1,9 @@
 """Look at the tasks: one scripted-expert rollout per task as an MP4 and a contact sheet PNG.
 
-    python -m lerobot_hop.envs.render                          # all tasks -> outputs/tasks/
-    python -m lerobot_hop.envs.render --env-type hop_lift_throw --seed 3 --frames 6
+    hop-render-tasks                                                      # all tasks -> outputs/tasks/
+    hop-render-tasks --env_types='[hop_lift_throw]' --seed=3 --frames=6 --output_dir=outputs/throw
+
+(= `python -m lerobot_hop.envs.render`).
 
 Writes `<env_type>.mp4` (20 fps, the control rate) per task and `tasks.png`: one row per task, the
 rollout at evenly spaced instants, titled with the object variant and whether the expert
@@ -10,15 +12,19 @@ succeeded. Needs offscreen OpenGL (`MUJOCO_GL=egl` or `osmesa`).
 
 from __future__ import annotations
 
-import argparse
+from dataclasses import dataclass, field
 from pathlib import Path
 
+import draccus
 from lerobot.utils.io_utils import write_video
 
+from lerobot_hop.choices import Choice, listed
 from lerobot_hop.constants import CONTROL_FPS
 from lerobot_hop.contact_sheet import contact_sheet
 from lerobot_hop.envs.configs import GYM_TASKS
 from lerobot_hop.envs.record import EXPERTS, Episode, make_task_env, run_expert_episode
+
+EnvType = Choice("EnvType", {env_type: env_type for env_type in sorted(GYM_TASKS)}, module=__name__)
 
 
 def render_rollout(env_type: str, seed: int = 0) -> Episode:
@@ -30,26 +36,36 @@ def render_rollout(env_type: str, seed: int = 0) -> Episode:
         env.close()
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument(
-        "--env-type", choices=sorted(GYM_TASKS), action="append", help="repeatable; default: every task"
+@dataclass
+class RenderTasksConfig:
+    # the tasks to roll out, one row each
+    env_types: list[EnvType] = field(
+        default_factory=lambda: list(EnvType), metadata=listed(EnvType, many=True)
     )
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--frames", type=int, default=5, help="instants per task in the PNG")
-    parser.add_argument("--out", type=Path, default=Path("outputs/tasks"))
-    args = parser.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
+    seed: int = 0  # the episode's seed, on every task
+    frames: int = 5  # instants per task in the PNG
+    output_dir: Path = Path("outputs/tasks")  # <env_type>.mp4 per task and tasks.png
+
+    def __post_init__(self) -> None:
+        if not self.env_types:
+            raise ValueError(f"env_types is empty: choose from {EnvType.values()}")
+        if self.frames < 1:
+            raise ValueError(f"frames must be >= 1, got {self.frames}")
+
+
+def main(argv: list[str] | None = None) -> None:
+    cfg = draccus.parse(RenderTasksConfig, args=argv)
+    cfg.output_dir.mkdir(parents=True, exist_ok=True)
     rows = {}
-    for env_type in args.env_type or sorted(GYM_TASKS):
-        episode = render_rollout(env_type, args.seed)
+    for env_type in map(str, cfg.env_types):
+        episode = render_rollout(env_type, cfg.seed)
         outcome = "success" if episode.success else "failure"
-        video = args.out / f"{env_type}.mp4"
+        video = cfg.output_dir / f"{env_type}.mp4"
         write_video(video, episode.images, CONTROL_FPS)
         print(f"{env_type}: {len(episode.frames)} steps, {episode.variant}, {outcome} -> {video}")
         rows[f"{env_type}\n{episode.variant}\n{outcome}"] = episode.images
-    sheet = args.out / "tasks.png"
-    contact_sheet(rows, sheet, args.frames)
+    sheet = cfg.output_dir / "tasks.png"
+    contact_sheet(rows, sheet, cfg.frames)
     print(f"contact sheet -> {sheet}")
 
 

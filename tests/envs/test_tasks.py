@@ -9,6 +9,7 @@ from gl_helpers import gl_available, requires_gl
 from gymnasium.utils.env_checker import check_env
 from scipy.spatial import Delaunay
 
+from lerobot_hop.envs.configs import GYM_TASKS
 from lerobot_hop.envs.experts import GraspLiftExpert
 from lerobot_hop.envs.objects import HELDOUT_OBJECTS, MAX_HULL_VERTICES, TRAIN_OBJECTS, object_spec
 from lerobot_hop.features import NUM_POINTS, dataset_features
@@ -176,6 +177,17 @@ def test_render_and_depth_pixels(make_env):
     assert frame.shape == (256, 256, 3) and frame.dtype == np.uint8 and frame.std() > 10
 
 
+def test_render_command_offers_the_tasks():
+    import draccus
+    from draccus.utils import DecodingError
+
+    from lerobot_hop.envs.render import RenderTasksConfig
+
+    assert draccus.parse(RenderTasksConfig, args=[]).env_types == sorted(GYM_TASKS)
+    with pytest.raises(DecodingError, match=r"(?s)env_types.*'hop_pour' is not one of \['hop_grasp_lift'"):
+        draccus.parse(RenderTasksConfig, args=["--env_types=[hop_lift_throw,hop_pour]"])
+
+
 @requires_gl
 def test_render_command_writes_a_video_and_contact_sheet(tmp_path):
     import av
@@ -183,7 +195,7 @@ def test_render_command_writes_a_video_and_contact_sheet(tmp_path):
 
     from lerobot_hop.envs.render import main
 
-    main(["--env-type", "hop_open_cabinet", "--frames", "3", "--out", str(tmp_path)])
+    main(["--env_types=[hop_open_cabinet]", "--frames=3", f"--output_dir={tmp_path}"])
     with av.open(str(tmp_path / "hop_open_cabinet.mp4")) as video:
         frames = [frame.to_ndarray(format="rgb24") for frame in video.decode(video=0)]
     assert len(frames) > 20 and frames[0].shape == (256, 256, 3)
