@@ -1,19 +1,21 @@
 """Look at retargeted episodes: the robot replaying `observation.state` at its episode's table, with
 the recorded object point cloud drawn as dots, as one MP4 per episode and a contact sheet.
 
-    python -m lerobot_hop.retarget.render outputs/demo/retarget/dataset               # episodes 0-3
-    python -m lerobot_hop.retarget.render DATASET --episodes 0 7 12 --out outputs/retarget_views
+    hop-render-retarget --dataset_root=outputs/demo/retarget/dataset                # episodes 0-3
+    hop-render-retarget --dataset_root=DATASET --episodes='[0,7,12]' --output_dir=outputs/retarget_views
 
-This is what the data engine hands the policy (joint states and object points), so it is the view
-to check a dataset by eye; a dataset exported with depth also gets a row of its depth images per
-episode in the contact sheet. Needs offscreen OpenGL (`MUJOCO_GL=egl` or `osmesa`).
+(= `python -m lerobot_hop.retarget.render`). This is what the data engine hands the policy (joint
+states and object points), so it is the view to check a dataset by eye; a dataset exported with
+depth also gets a row of its depth images per episode in the contact sheet. Needs offscreen OpenGL
+(`MUJOCO_GL=egl` or `osmesa`).
 """
 
 from __future__ import annotations
 
-import argparse
+from dataclasses import dataclass, field
 from pathlib import Path
 
+import draccus
 import mujoco
 import numpy as np
 import pandas as pd
@@ -101,30 +103,39 @@ def episode_scene(provenance: pd.Series) -> SceneConfig:
     )
 
 
+@dataclass
+class RenderRetargetConfig:
+    dataset_root: Path  # a hop-retarget dataset directory (OUTPUT_DIR/dataset)
+    episodes: list[int] = field(default_factory=lambda: [0, 1, 2, 3])  # one MP4 and one row each
+    frames: int = 5  # instants per episode in the PNG
+    output_dir: Path = Path("outputs/retarget_views")  # episode_<index>.mp4 per episode and episodes.png
+
+    def __post_init__(self) -> None:
+        if not self.episodes:
+            raise ValueError("episodes is empty: give at least one episode index")
+        if self.frames < 1:
+            raise ValueError(f"frames must be >= 1, got {self.frames}")
+
+
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("dataset", type=Path, help="a hop-retarget dataset directory (…/dataset)")
-    parser.add_argument("--episodes", type=int, nargs="+", default=[0, 1, 2, 3])
-    parser.add_argument("--frames", type=int, default=5, help="instants per episode in the PNG")
-    parser.add_argument("--out", type=Path, default=Path("outputs/retarget_views"))
-    args = parser.parse_args(argv)
-    dataset = open_dataset(args.dataset)
-    provenance = load_provenance(args.dataset).set_index("episode_index")
-    args.out.mkdir(parents=True, exist_ok=True)
+    cfg = draccus.parse(RenderRetargetConfig, args=argv)
+    dataset = open_dataset(cfg.dataset_root)
+    provenance = load_provenance(cfg.dataset_root).set_index("episode_index")
+    cfg.output_dir.mkdir(parents=True, exist_ok=True)
     rows = {}
-    for episode in args.episodes:
+    for episode in cfg.episodes:
         states, points = episode_arrays(dataset, episode)
         info = provenance.loc[episode]
         frames = render_episode(states, points, episode_scene(info))
-        video = args.out / f"episode_{episode:06d}.mp4"
+        video = cfg.output_dir / f"episode_{episode:06d}.mp4"
         write_video(video, frames, CONTROL_FPS)
         print(f"episode {episode}: {info.clip_id} attempt {info.attempt}, {len(frames)} frames -> {video}")
         rows[f"episode {episode}\n{info.clip_id}\n{info.source_object_name}"] = frames
         depth = episode_depth(dataset, episode)
         if depth is not None:
             rows[f"episode {episode}\ndepth ({DEPTH_IMAGE})"] = depth
-    sheet = args.out / "episodes.png"
-    contact_sheet(rows, sheet, args.frames)
+    sheet = cfg.output_dir / "episodes.png"
+    contact_sheet(rows, sheet, cfg.frames)
     print(f"contact sheet -> {sheet}")
 
 

@@ -289,7 +289,9 @@ def test_lerobot_dataset_viz_and_the_contact_sheet_show_the_depth(depth_job, tmp
         "render_episode",
         lambda states, points, scene: [np.zeros((16, 16, 3), np.uint8)] * len(states),
     )
-    render.main([str(depth_job / "dataset"), "--episodes", "0", "--out", str(tmp_path / "views")])
+    render.main(
+        [f"--dataset_root={depth_job / 'dataset'}", "--episodes=[0]", f"--output_dir={tmp_path / 'views'}"]
+    )
     (rows,) = sheets
     label, depth = list(rows.items())[1]
     assert "depth" in label and len(depth) == len(next(iter(rows.values())))

@@ -265,7 +265,7 @@ def test_render_replays_an_episode_at_its_table(reference, tmp_path):
     from lerobot_hop.robot import SceneConfig
 
     dataset = reference / "dataset"
-    render_main([str(dataset), "--episodes", "0", "--frames", "3", "--out", str(tmp_path)])
+    render_main([f"--dataset_root={dataset}", "--episodes=[0]", "--frames=3", f"--output_dir={tmp_path}"])
     with av.open(str(tmp_path / "episode_000000.mp4")) as video:
         frames = np.stack([frame.to_ndarray(format="rgb24") for frame in video.decode(video=0)]).astype(int)
     table = dataset_table(dataset)
