@@ -1,18 +1,20 @@
 """Look at clips: hand skeleton and object points drawn with matplotlib, to check a clip by eye.
 
-    python -m lerobot_hop.datasets.render                     # 6 synthetic clips: outputs/clips/synthetic.png
-    python -m lerobot_hop.datasets.render clip.npz other.npz   # saved clips
-    python -m lerobot_hop.datasets.render --mp4                # also an animation (needs ffmpeg)
+    hop-render-clips                                    # 6 synthetic clips: outputs/clips/synthetic.png
+    hop-render-clips --clips='[clip.npz,other.npz]'     # saved clips
+    hop-render-clips --mp4=true                         # also an animation (needs ffmpeg)
 
+(= `python -m lerobot_hop.datasets.render`).
 Each panel shows the clip at a few instants (darker = later), the object points at the same
 instants, the table outline, and the wrist path.
 """
 
 from __future__ import annotations
 
-import argparse
+from dataclasses import dataclass, field
 from pathlib import Path
 
+import draccus
 import matplotlib
 
 matplotlib.use("Agg")
@@ -99,25 +101,30 @@ def render_mp4(clip: HandObjectClip, path: str | Path, fps: float = 20.0) -> Pat
     return path
 
 
+@dataclass
+class RenderClipsConfig:
+    clips: list[Path] = field(default_factory=list)  # clip .npz files (none: synthetic clips)
+    num: int = 6  # synthetic clips to draw when no files are given
+    seed: int = 0  # the synthetic clips' seed
+    output: Path = Path("outputs/clips/synthetic.png")  # the PNG (the MP4 beside it)
+    mp4: bool = False  # also write an MP4 of the first clip
+
+    def __post_init__(self) -> None:
+        if not self.clips and self.num < 1:
+            raise ValueError(f"num must be >= 1 when no clips are given, got {self.num}")
+
+
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    parser.add_argument("clips", nargs="*", type=Path, help="clip .npz files (default: synthetic clips)")
-    parser.add_argument("--num", type=int, default=6, help="synthetic clips to draw when no files are given")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=Path("outputs/clips/synthetic.png"))
-    parser.add_argument("--mp4", action="store_true", help="also write an MP4 of the first clip")
-    args = parser.parse_args(argv)
-    if args.clips:
-        clips = [HandObjectClip.load(p) for p in args.clips]
+    cfg = draccus.parse(RenderClipsConfig, args=argv)
+    if cfg.clips:
+        clips = [HandObjectClip.load(p) for p in cfg.clips]
     else:
         from lerobot_hop.datasets.synthetic import generate_clips
 
-        clips = list(generate_clips(args.num, seed=args.seed))
-    print(f"wrote {render_png(clips, args.out)}")
-    if args.mp4:
-        video = render_mp4(clips[0], args.out.with_suffix(".mp4"))
+        clips = list(generate_clips(cfg.num, seed=cfg.seed))
+    print(f"wrote {render_png(clips, cfg.output)}")
+    if cfg.mp4:
+        video = render_mp4(clips[0], cfg.output.with_suffix(".mp4"))
         print(f"wrote {video}" if video else "no ffmpeg writer available: skipped the MP4")
 
 
