@@ -1,13 +1,18 @@
-"""`hop-robot-info`: print the robot's joints, limits and keypoints; optionally render it to PNG."""
+"""`hop-robot-info`: print the robot's joints, limits and keypoints; optionally render it to PNG.
+
+hop-robot-info [--render=outputs/robot.png] [--camera=overhead]   # = python -m lerobot_hop.robot.cli
+"""
 
 from __future__ import annotations
 
-import argparse
+from dataclasses import dataclass, field
 from pathlib import Path
 
+import draccus
 import mujoco
 import numpy as np
 
+from lerobot_hop.choices import Choice, listed
 from lerobot_hop.robot.keypoints import ROBOT_KEYPOINTS
 from lerobot_hop.robot.kinematics import RobotKinematics
 from lerobot_hop.robot.model import (
@@ -38,11 +43,19 @@ def render_scene_png(path: Path, qpos: np.ndarray, camera: str = "front", size=(
     return path
 
 
+class Camera(Choice):  # the default scene's cameras (`lerobot_hop.robot.scene`)
+    front = "front"
+    overhead = "overhead"
+
+
+@dataclass
+class RobotInfoConfig:
+    render: Path | None = None  # write a PNG of the robot at its home pose here
+    camera: Camera = field(default=Camera.front, metadata=listed(Camera))  # the PNG's view
+
+
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--render", type=Path, help="write a PNG of the robot at its home pose here")
-    parser.add_argument("--camera", default="front")
-    args = parser.parse_args(argv)
+    cfg = draccus.parse(RobotInfoConfig, args=argv)
 
     model = load_mujoco_model()
     mass = model.body_subtreemass[model.body("link_base").id]
@@ -55,8 +68,8 @@ def main(argv: list[str] | None = None) -> None:
     print("keypoints at home (m, base frame):")
     for name, p in zip(ROBOT_KEYPOINTS, positions, strict=True):
         print(f"  {name:7s} {p[0]:+.3f} {p[1]:+.3f} {p[2]:+.3f}")
-    if args.render:
-        print(f"wrote {render_scene_png(args.render, home_qpos(), args.camera)}")
+    if cfg.render:
+        print(f"wrote {render_scene_png(cfg.render, home_qpos(), str(cfg.camera))}")
 
 
 if __name__ == "__main__":

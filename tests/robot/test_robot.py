@@ -168,3 +168,13 @@ def test_pressing_the_hand_into_the_table_makes_contact():
     assert touched
     # The table stops the hand: no fingertip sinks more than 2 cm into it.
     assert min(data.site(site_name(k)).xpos[2] for k in ROBOT_FINGERTIPS) > -0.02
+
+
+def test_info_command_prints_every_joint_and_offers_the_scene_cameras(capsys):
+    from lerobot_hop.robot.cli import Camera, main
+
+    model = load_scene_model()
+    assert Camera.values() == [model.camera(i).name for i in range(model.ncam)]
+    main([])
+    out = capsys.readouterr().out
+    assert "23 actuated joints" in out and all(f"  {name} " in out for name in JOINT_NAMES)
