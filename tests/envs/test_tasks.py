@@ -1,6 +1,8 @@
-"""The three HOP tasks as gymnasium envs: API, observation contract, determinism, physics, switches."""
+"""The HOP tasks as gymnasium envs: API, observation contract, determinism, physics, switches."""
 
 from __future__ import annotations
+
+import re
 
 import mujoco
 import numpy as np
@@ -184,8 +186,9 @@ def test_render_command_offers_the_tasks():
     from lerobot_hop.envs.render import RenderTasksConfig
 
     assert draccus.parse(RenderTasksConfig, args=[]).env_types == sorted(GYM_TASKS)
-    with pytest.raises(DecodingError, match=r"(?s)env_types.*'hop_pour' is not one of \['hop_grasp_lift'"):
-        draccus.parse(RenderTasksConfig, args=["--env_types=[hop_lift_throw,hop_pour]"])
+    choices = re.escape(str(sorted(GYM_TASKS)))
+    with pytest.raises(DecodingError, match=rf"(?s)env_types.*'hop_juggle' is not one of {choices}"):
+        draccus.parse(RenderTasksConfig, args=["--env_types=[hop_lift_throw,hop_juggle]"])
 
 
 @requires_gl
