@@ -1,6 +1,5 @@
-"""conversion/to_clips.py: every healthy sequence converted, every bad one reported, exit codes."""
+"""hop-convert: every healthy sequence converted, every bad one reported, exit codes."""
 
-import importlib.util
 import json
 import tempfile
 from pathlib import Path
@@ -14,18 +13,12 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from lerobot_hop.datasets import HandObjectClip
-
-_spec = importlib.util.spec_from_file_location(
-    "to_clips", Path(__file__).parents[2] / "conversion" / "to_clips.py"
-)
-to_clips = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(to_clips)
+from lerobot_hop.datasets import convert as hop_convert
 
 
-def convert(*argv) -> tuple[int, dict]:
-    out = Path(argv[argv.index("--out") + 1])
-    code = to_clips.main([str(a) for a in argv])
-    return code, json.loads((out / to_clips.REPORT_NAME).read_text())
+def convert(source: str, root: Path, out: Path, *flags: str) -> tuple[int, dict]:
+    code = hop_convert.main([f"--source={source}", f"--root={root}", f"--out={out}", *flags])
+    return code, json.loads((out / hop_convert.REPORT_NAME).read_text())
 
 
 def test_dexycb_healthy_sequences_converted_bad_ones_reported(tmp_path, capsys):
@@ -35,8 +28,8 @@ def test_dexycb_healthy_sequences_converted_bad_ones_reported(tmp_path, capsys):
     corrupt(root / "s2/truncated/836212060125/labels_000005.npz", "truncated")
     write_dexycb(root, "s3/mm", scale=1000.0)
     write_dexycb(root, "s4/ok")
-    code, report = convert("dexycb", root, "--out", out)
-    assert code == to_clips.EXIT_PARTIAL == 2
+    code, report = convert("dexycb", root, out)
+    assert code == hop_convert.EXIT_PARTIAL == 2
     assert sorted(p.name for p in out.glob("*.npz")) == ["s1__left.npz", "s4__ok.npz"]
     clip = HandObjectClip.load(out / "s1__left.npz")
     assert clip.side == "left" and clip.num_frames == 27  # saved as observed; prepare() mirrors
@@ -65,7 +58,7 @@ def long_gap_npz(path: Path) -> None:
 
 def test_long_gap_splits_the_sequence_or_rejects_it(tmp_path):
     long_gap_npz(tmp_path / "video.npz")
-    code, report = convert("npz", tmp_path / "video.npz", "--out", tmp_path / "split")
+    code, report = convert("npz", tmp_path / "video.npz", tmp_path / "split")
     assert code == 0
     files = report["converted"][0]["files"]
     assert [Path(f["path"]).name for f in files] == ["video__part1.npz", "video__part2.npz"]
@@ -74,12 +67,10 @@ def test_long_gap_splits_the_sequence_or_rejects_it(tmp_path):
     part = HandObjectClip.load(files[1]["path"])
     assert part.clip_id == "pipeline/video/part2" and part.timestamps[0] == pytest.approx(50 / 30)
 
-    code, report = convert(
-        "npz", tmp_path / "video.npz", "--out", tmp_path / "reject", "--long-gaps", "reject"
-    )
-    assert code == to_clips.EXIT_NOTHING == 1 and not list((tmp_path / "reject").glob("*.npz"))
+    code, report = convert("npz", tmp_path / "video.npz", tmp_path / "reject", "--long_gaps=reject")
+    assert code == hop_convert.EXIT_NOTHING == 1 and not list((tmp_path / "reject").glob("*.npz"))
     assert "hand unobserved for 0.37 s at clip frames 40-49" in report["failed"][0]["reason"]
-    code, _ = convert("npz", tmp_path / "video.npz", "--out", tmp_path / "wide", "--max-gap", "0.4")
+    code, _ = convert("npz", tmp_path / "video.npz", tmp_path / "wide", "--max_gap=0.4")
     assert code == 0 and [p.name for p in (tmp_path / "wide").glob("*.npz")] == ["video.npz"]
 
 
@@ -88,9 +79,8 @@ def test_ho3d_world_from_camera_file_sets_the_world(tmp_path):
     world = np.eye(4)
     world[:3, :3] = Rotation.from_euler("xz", [25, 40], degrees=True).as_matrix()
     np.savetxt(tmp_path / "camera.txt", world)
-    code, _ = convert(
-        "ho3d", tmp_path / "ho3d", "--out", tmp_path / "out", "--world-from-camera", tmp_path / "camera.txt"
-    )
+    camera = f"--world_from_camera={tmp_path / 'camera.txt'}"
+    code, _ = convert("ho3d", tmp_path / "ho3d", tmp_path / "out", camera)
     assert code == 0
     clip = HandObjectClip.load(tmp_path / "out" / "MC1.npz")
     # placing on the table only translates: displacements are the camera's, rotated into the world
@@ -100,19 +90,10 @@ def test_ho3d_world_from_camera_file_sets_the_world(tmp_path):
     assert "world_from_camera given" in clip.source.notes
 
     np.savetxt(tmp_path / "bad.txt", np.diag([1.0, 2.0, 1.0, 1.0]))
-    assert (
-        to_clips.main(
-            [
-                "ho3d",
-                str(tmp_path / "ho3d"),
-                "--out",
-                str(tmp_path / "x"),
-                "--world-from-camera",
-                str(tmp_path / "bad.txt"),
-            ]
-        )
-        == 1
-    )
+    flags = [f"--root={tmp_path / 'ho3d'}", f"--out={tmp_path / 'x'}"]
+    flags.append(f"--world_from_camera={tmp_path / 'bad.txt'}")
+    assert hop_convert.main(["--source=ho3d", *flags]) == hop_convert.EXIT_NOTHING
+    assert not (tmp_path / "x").exists()
 
 
 BAD_FILES = {
@@ -129,10 +110,11 @@ BAD_FILES = {
 @given(kinds=st.lists(st.sampled_from(["healthy", *BAD_FILES]), min_size=1, max_size=6))
 def test_any_mix_of_files_converts_every_healthy_one_and_reports_every_bad_one(kinds):
     with tempfile.TemporaryDirectory() as tmp:
-        paths = [Path(tmp) / f"{i:02d}_{kind}.npz" for i, kind in enumerate(kinds)]
+        (Path(tmp) / "in").mkdir()
+        paths = [Path(tmp) / "in" / f"{i:02d}_{kind}.npz" for i, kind in enumerate(kinds)]
         for path, kind in zip(paths, kinds, strict=True):
             (write_pipeline_npz if kind == "healthy" else BAD_FILES[kind])(path)
-        code, report = convert("npz", *paths, "--out", Path(tmp) / "out")
+        code, report = convert("npz", Path(tmp) / "in", Path(tmp) / "out")
         healthy = {p.stem for p, k in zip(paths, kinds, strict=True) if k == "healthy"}
         bad = {p.stem for p in paths} - healthy
         assert {p.stem for p in (Path(tmp) / "out").glob("*.npz")} == healthy
