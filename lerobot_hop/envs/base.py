@@ -214,6 +214,10 @@ class HopTaskEnv(gym.Env, abc.ABC):
         """World position of the palm body origin (the IK frame of the experts)."""
         return self.data.xpos[self._palm_body].copy()
 
+    def palm_rotation(self) -> np.ndarray:
+        """World rotation of the palm body (its x axis: the palm normal)."""
+        return self.data.xmat[self._palm_body].reshape(3, 3).copy()
+
     def fingertip_positions(self) -> np.ndarray:
         return self.data.site_xpos[self._tip_sites].copy()
 

@@ -20,6 +20,7 @@ one-channel `observation.image` they were trained on (or drops the camera frame)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar
 
@@ -49,6 +50,7 @@ GYM_TASKS = {  # env type -> (gym task name, entry point)
     "hop_grasp_lift": ("GraspLift-v0", "lerobot_hop.envs.grasp_lift:GraspLiftEnv"),
     "hop_lift_throw": ("LiftThrow-v0", "lerobot_hop.envs.lift_throw:LiftThrowEnv"),
     "hop_grasp_drop": ("GraspDrop-v0", "lerobot_hop.envs.grasp_drop:GraspDropEnv"),
+    "hop_grasp_pour": ("GraspPour-v0", "lerobot_hop.envs.grasp_pour:GraspPourEnv"),
     "hop_open_cabinet": ("OpenCabinet-v0", "lerobot_hop.envs.open_cabinet:OpenCabinetEnv"),
 }
 
@@ -100,6 +102,7 @@ class GraspLiftConfig(TaskConfig):
     object_set: str = "train"  # "train" (HOP's six) or "heldout"
     objects: tuple[str, ...] = ()  # explicit YCB names; overrides object_set when given
     xy_noise: float = 0.1
+    yaw_noise: float = math.pi  # rad, uniform: any yaw
     goal_offset: tuple[float, float, float] = (0.0, 0.0, 0.45)  # relative to the table centre
     success_radius: float = 0.1125
     success_hold_steps: int = 50
@@ -144,6 +147,28 @@ class GraspDropConfig(LiftThrowConfig):
     bucket_offset: tuple[float, float] = (0.0, -0.27)  # the bowl, to the robot's right
     bucket_radius: float = 0.09
     bucket_height: float = 0.06  # a brick standing tilted against the wall still has its centre below
+
+
+@dataclass
+class GraspPourConfig(LiftThrowConfig):
+    """Grasp & pour (the paper's real-robot task): pick a bottle up and turn its cap into a bowl. Two
+    bottles of one shape, light and heavy (the paper's 3D-printed and water-filled ones)."""
+
+    objects: tuple[str, ...] = ("006_mustard_bottle",)
+    bottle_masses: tuple[float, ...] = (0.10, 0.35)  # kg, one drawn per episode
+    yaw_noise: float = 0.3  # about the yaw that shows the bowl the bottle's narrow side
+    object_friction: float = 1.0  # the bottle's sliding friction (a printed, rubber-coated bottle)
+    xy_noise: float = 0.02
+    init_joint_noise: float = 0.3  # the paper's: uniform, every joint
+    bucket_offset: tuple[float, float] = (0.0, -0.27)  # the bowl, to the robot's right
+    bucket_radius: float = 0.09
+    bucket_height: float = 0.06
+    # success: the cap above the rim, over the bowl (within its radius), its axis pointing within
+    # pour_angle of the bowl's centre, for success_hold_steps
+    pour_angle: float = 0.5  # rad (~29 degrees)
+    success_hold_steps: int = 10
+    pour_weight: float = 1.0
+    pour_bonus: float = 5.0
 
 
 @dataclass
@@ -283,6 +308,13 @@ class HopLiftThrowEnv(HopEnvConfig, LiftThrowConfig):
 class HopGraspDropEnv(HopEnvConfig, GraspDropConfig):
     task_options: ClassVar[type[TaskConfig]] = GraspDropConfig
     task: str | None = GYM_TASKS["hop_grasp_drop"][0]
+
+
+@EnvConfig.register_subclass("hop_grasp_pour")
+@dataclass
+class HopGraspPourEnv(HopEnvConfig, GraspPourConfig):
+    task_options: ClassVar[type[TaskConfig]] = GraspPourConfig
+    task: str | None = GYM_TASKS["hop_grasp_pour"][0]
 
 
 @EnvConfig.register_subclass("hop_open_cabinet")

@@ -18,6 +18,7 @@ import pinocchio as pin
 from lerobot_hop.envs.base import HopTaskEnv
 from lerobot_hop.envs.grasp_drop import GraspDropEnv
 from lerobot_hop.envs.grasp_lift import GraspLiftEnv
+from lerobot_hop.envs.grasp_pour import GraspPourEnv
 from lerobot_hop.envs.ik import ArmIK
 from lerobot_hop.envs.lift_throw import LiftThrowEnv
 from lerobot_hop.envs.open_cabinet import OpenCabinetEnv
@@ -39,11 +40,13 @@ Target = np.ndarray | Callable[[HopTaskEnv], np.ndarray]
 
 @dataclass
 class Segment:
-    """Move the palm to `position` (world) and the hand to `hand` over `steps` control steps."""
+    """Move the palm to `position` (world) and the hand to `hand` over `steps` control steps, turning
+    the palm to `rotation` (default: the plan's)."""
 
     position: Target
     hand: np.ndarray
     steps: int
+    rotation: Target | None = None
 
 
 def palm_down_rotation(forward: np.ndarray) -> np.ndarray:
@@ -79,7 +82,7 @@ class ScriptedExpert(abc.ABC):
         self.palm_rotation = pose[:3, :3].copy()  # commanded now; turns toward self.rotation per segment
         self.index, self.step_in_segment = 0, 0
         self._start = (self.position, self.hand, self.palm_rotation)
-        self._goal: tuple[np.ndarray, np.ndarray] | None = None
+        self._goal: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def replan_needed(self, env: HopTaskEnv, finished: int) -> bool:
         """Called when segment `finished` ends; True restarts the plan from the current state."""
@@ -90,8 +93,13 @@ class ScriptedExpert(abc.ABC):
             segment = self.segments[self.index]
             if self._goal is None:
                 target = segment.position(env) if callable(segment.position) else segment.position
+                rotation = segment.rotation(env) if callable(segment.rotation) else segment.rotation
                 self._start = (self.position, self.hand, self.palm_rotation)
-                self._goal = (np.asarray(target), segment.hand)
+                self._goal = (
+                    np.asarray(target),
+                    segment.hand,
+                    self.rotation if rotation is None else rotation,
+                )
             self.step_in_segment += 1
             alpha = self.step_in_segment / segment.steps
             self.position = self._start[0] + alpha * (self._goal[0] - self._start[0])
@@ -99,7 +107,7 @@ class ScriptedExpert(abc.ABC):
             # slerp the palm too: a rotation commanded at once jumps the wrist joints by radians in
             # one control step, which no policy can tell from the observation that precedes it
             start_rotation = self._start[2]
-            turn = pin.log3(start_rotation.T @ self.rotation)
+            turn = pin.log3(start_rotation.T @ self._goal[2])
             self.palm_rotation = start_rotation @ pin.exp3(alpha * turn)
             if self.step_in_segment >= segment.steps:
                 self.index, self.step_in_segment, self._goal = self.index + 1, 0, None
@@ -127,12 +135,17 @@ class GraspLiftExpert(ScriptedExpert):
     rim_finger_offset = -0.007  # palm origin to fingers' inner face, minus a 1 cm gap to the rim
     rim_palm_height = 0.15  # fingertips ~1.5 cm above the table
 
+    def grasp_reference(self, env: GraspLiftEnv) -> np.ndarray:
+        """The horizontal direction the fingers point in, or the closest the footprint allows: radial."""
+        centre = env.object_centre()
+        return centre[:2] / np.linalg.norm(centre[:2])
+
     def grasp_frame(self, env: GraspLiftEnv) -> tuple[np.ndarray, np.ndarray, bool]:
         """Palm rotation and position at the grasp, and whether it is a rim grasp."""
         centre = env.object_centre()
         origin, rotation = env.object_pose()
         hull = env.geometry.hull_vertices @ rotation.T + origin  # exact extents, unlike 100 points
-        radial = centre[:2] / np.linalg.norm(centre[:2])
+        radial = self.grasp_reference(env)
         if footprint_is_round(env.geometry.hull_vertices):
             # a cylinder's yaw is invisible in its point cloud: grasp it radially, whatever the yaw
             forward = np.array([*radial, 0.0])
@@ -263,6 +276,51 @@ class GraspDropExpert(LiftThrowExpert):
             Segment(self.over_bowl(self.release_height), closed_hand, 20),
             Segment(self.over_bowl(self.release_height), open_hand, 15),
             Segment(self.retreat_target, open_hand, 30),
+        ]
+
+
+class GraspPourExpert(LiftThrowExpert):
+    """Grasp the bottle from above, lift it, then tip it about the horizontal axis across the way to
+    the bowl while moving the cap above the bowl, and hold it there."""
+
+    carry_height = 0.30  # bottle centre height while carrying
+    pour_tilt = 2.4  # rad the palm turns from facing down: the bottle's axis ends ~47 degrees below
+    cap_above_rim = 0.05  # cap height above the bowl's rim while pouring
+    cap_short = 0.04  # the cap this far short of the bowl's centre, so the axis points at it
+
+    def grasp_reference(self, env: GraspPourEnv) -> np.ndarray:
+        """Fingers toward the bowl: the squeeze then lies across the tipping axis, so the bottle's
+        weight cannot pivot it between thumb and fingers."""
+        toward = env.bucket_centre[:2] - env.object_centre()[:2]
+        return toward / np.linalg.norm(toward)
+
+    def pour_pose(self, env: GraspPourEnv) -> tuple[np.ndarray, np.ndarray]:
+        """Palm rotation and position that tip the bottle, as it sits in the hand now, into the bowl."""
+        toward = (env.bucket_centre - env.object_centre()) * np.array([1.0, 1.0, 0.0])
+        toward /= max(np.linalg.norm(toward), 1e-9)
+        rotation = pin.exp3(self.pour_tilt * np.cross([0.0, 0.0, 1.0], toward)) @ self.rotation
+        cap_in_palm = env.palm_rotation().T @ (env.cap_position() - env.palm_position())
+        cap = env.bucket_centre - self.cap_short * toward
+        cap[2] = env.config.bucket_height + self.cap_above_rim
+        return rotation, cap - rotation @ cap_in_palm
+
+    def plan(self, env: GraspPourEnv) -> tuple[np.ndarray, list[Segment]]:
+        rotation, segments, _, closed_hand = self.grasp_segments(env)
+        pose: list[tuple[np.ndarray, np.ndarray]] = []  # resolved once, when the pour starts
+
+        def pour(index: int) -> Callable[[GraspPourEnv], np.ndarray]:
+            def resolve(env: GraspPourEnv) -> np.ndarray:
+                if not pose:
+                    pose.append(self.pour_pose(env))
+                return pose[0][index]
+
+            return resolve
+
+        return rotation, [
+            *segments,
+            Segment(self.carry_target, closed_hand, 30),
+            Segment(pour(1), closed_hand, 50, rotation=pour(0)),
+            Segment(pour(1), closed_hand, 40, rotation=pour(0)),
         ]
 
 

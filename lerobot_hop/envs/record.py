@@ -41,6 +41,7 @@ from lerobot_hop.envs.configs import EPISODE_LENGTH, GYM_TASKS, PIXELS, HopEnvCo
 from lerobot_hop.envs.experts import (
     GraspDropExpert,
     GraspLiftExpert,
+    GraspPourExpert,
     LiftThrowExpert,
     OpenCabinetExpert,
     ScriptedExpert,
@@ -64,6 +65,7 @@ EXPERTS: dict[str, type[ScriptedExpert]] = {
     "hop_grasp_lift": GraspLiftExpert,
     "hop_lift_throw": LiftThrowExpert,
     "hop_grasp_drop": GraspDropExpert,
+    "hop_grasp_pour": GraspPourExpert,
     "hop_open_cabinet": OpenCabinetExpert,
 }
 
