@@ -20,7 +20,6 @@ one-channel `observation.image` they were trained on (or drops the camera frame)
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar
 
@@ -102,7 +101,6 @@ class GraspLiftConfig(TaskConfig):
     object_set: str = "train"  # "train" (HOP's six) or "heldout"
     objects: tuple[str, ...] = ()  # explicit YCB names; overrides object_set when given
     xy_noise: float = 0.1
-    yaw_noise: float = math.pi  # rad, uniform: any yaw
     goal_offset: tuple[float, float, float] = (0.0, 0.0, 0.45)  # relative to the table centre
     success_radius: float = 0.1125
     success_hold_steps: int = 50
@@ -156,16 +154,15 @@ class GraspPourConfig(LiftThrowConfig):
 
     objects: tuple[str, ...] = ("006_mustard_bottle",)
     bottle_masses: tuple[float, ...] = (0.10, 0.35)  # kg, one drawn per episode
-    yaw_noise: float = 0.3  # about the yaw that shows the bowl the bottle's narrow side
     object_friction: float = 1.0  # the bottle's sliding friction (a printed, rubber-coated bottle)
     xy_noise: float = 0.02
     init_joint_noise: float = 0.3  # the paper's: uniform, every joint
     bucket_offset: tuple[float, float] = (0.0, -0.27)  # the bowl, to the robot's right
-    bucket_radius: float = 0.09
+    bucket_radius: float = 0.11
     bucket_height: float = 0.06
     # success: the cap above the rim, over the bowl (within its radius), its axis pointing within
     # pour_angle of the bowl's centre, for success_hold_steps
-    pour_angle: float = 0.5  # rad (~29 degrees)
+    pour_angle: float = 0.6  # rad (~34 degrees)
     success_hold_steps: int = 10
     pour_weight: float = 1.0
     pour_bonus: float = 5.0

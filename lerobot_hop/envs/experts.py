@@ -135,17 +135,12 @@ class GraspLiftExpert(ScriptedExpert):
     rim_finger_offset = -0.007  # palm origin to fingers' inner face, minus a 1 cm gap to the rim
     rim_palm_height = 0.15  # fingertips ~1.5 cm above the table
 
-    def grasp_reference(self, env: GraspLiftEnv) -> np.ndarray:
-        """The horizontal direction the fingers point in, or the closest the footprint allows: radial."""
-        centre = env.object_centre()
-        return centre[:2] / np.linalg.norm(centre[:2])
-
     def grasp_frame(self, env: GraspLiftEnv) -> tuple[np.ndarray, np.ndarray, bool]:
         """Palm rotation and position at the grasp, and whether it is a rim grasp."""
         centre = env.object_centre()
         origin, rotation = env.object_pose()
         hull = env.geometry.hull_vertices @ rotation.T + origin  # exact extents, unlike 100 points
-        radial = self.grasp_reference(env)
+        radial = centre[:2] / np.linalg.norm(centre[:2])
         if footprint_is_round(env.geometry.hull_vertices):
             # a cylinder's yaw is invisible in its point cloud: grasp it radially, whatever the yaw
             forward = np.array([*radial, 0.0])
@@ -284,23 +279,22 @@ class GraspPourExpert(LiftThrowExpert):
     the bowl while moving the cap above the bowl, and hold it there."""
 
     carry_height = 0.30  # bottle centre height while carrying
-    pour_tilt = 2.4  # rad the palm turns from facing down: the bottle's axis ends ~47 degrees below
-    cap_above_rim = 0.05  # cap height above the bowl's rim while pouring
-    cap_short = 0.04  # the cap this far short of the bowl's centre, so the axis points at it
-
-    def grasp_reference(self, env: GraspPourEnv) -> np.ndarray:
-        """Fingers toward the bowl: the squeeze then lies across the tipping axis, so the bottle's
-        weight cannot pivot it between thumb and fingers."""
-        toward = env.bucket_centre[:2] - env.object_centre()[:2]
-        return toward / np.linalg.norm(toward)
+    pour_tilt = 1.9  # rad the palm pitches forward from facing down: the axis ends 19 degrees below
+    # the horizontal, and the cap this low and this far short of the bowl's centre points at it
+    cap_above_rim = 0.03
+    cap_short = 0.075
 
     def pour_pose(self, env: GraspPourEnv) -> tuple[np.ndarray, np.ndarray]:
-        """Palm rotation and position that tip the bottle, as it sits in the hand now, into the bowl."""
-        toward = (env.bucket_centre - env.object_centre()) * np.array([1.0, 1.0, 0.0])
-        toward /= max(np.linalg.norm(toward), 1e-9)
-        rotation = pin.exp3(self.pour_tilt * np.cross([0.0, 0.0, 1.0], toward)) @ self.rotation
+        """Palm rotation and position that tip the bottle, as it sits in the hand now, into the bowl.
+
+        The fingers turn to point radially through the bowl, and the hand pitches forward about the
+        horizontal axis across them: the squeeze (thumb to fingers) lies along the tipping direction,
+        so the bottle's weight presses on fingers and thumb instead of pivoting it between them."""
+        forward = np.array([*env.bucket_centre[:2], 0.0])
+        forward /= np.linalg.norm(forward)
+        rotation = pin.exp3(self.pour_tilt * np.cross([0.0, 0.0, 1.0], forward)) @ palm_down_rotation(forward)
         cap_in_palm = env.palm_rotation().T @ (env.cap_position() - env.palm_position())
-        cap = env.bucket_centre - self.cap_short * toward
+        cap = env.bucket_centre - self.cap_short * forward
         cap[2] = env.config.bucket_height + self.cap_above_rim
         return rotation, cap - rotation @ cap_in_palm
 

@@ -77,7 +77,7 @@ class GraspLiftEnv(HopTaskEnv):
 
     def _initialize_episode(self, rng: np.random.Generator) -> None:
         xy = TABLE_CENTER[:2] + rng.uniform(-self.config.xy_noise, self.config.xy_noise, 2)
-        yaw = rng.uniform(-self.config.yaw_noise, self.config.yaw_noise)
+        yaw = rng.uniform(-np.pi, np.pi)
         self.data.qpos[self._object_qpos : self._object_qpos + 7] = [
             *xy,
             0.002,
