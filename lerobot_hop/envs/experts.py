@@ -41,12 +41,22 @@ Target = np.ndarray | Callable[[HopTaskEnv], np.ndarray]
 @dataclass
 class Segment:
     """Move the palm to `position` (world) and the hand to `hand` over `steps` control steps, turning
-    the palm to `rotation` (default: the plan's)."""
+    the palm to `rotation` (default: the plan's). With `joint_space`, the arm goes to the goal's IK
+    solution (on either wrist branch) along a straight line in joint space: a hand turned over that
+    Cartesian tracking would drive into a joint limit."""
 
     position: Target
     hand: np.ndarray
     steps: int
     rotation: Target | None = None
+    joint_space: bool = False
+
+
+def pose(rotation: np.ndarray, position: np.ndarray) -> np.ndarray:
+    """The 4x4 homogeneous pose."""
+    homogeneous = np.eye(4)
+    homogeneous[:3, :3], homogeneous[:3, 3] = rotation, position
+    return homogeneous
 
 
 def palm_down_rotation(forward: np.ndarray) -> np.ndarray:
@@ -100,23 +110,31 @@ class ScriptedExpert(abc.ABC):
                     segment.hand,
                     self.rotation if rotation is None else rotation,
                 )
+                if segment.joint_space:
+                    goal_pose = pose(self._goal[2], self._goal[0])
+                    self._joint_path = (self.command.copy(), self.ik.reach(self.command, goal_pose))
             self.step_in_segment += 1
             alpha = self.step_in_segment / segment.steps
-            self.position = self._start[0] + alpha * (self._goal[0] - self._start[0])
             self.hand = self._start[1] + alpha * (self._goal[1] - self._start[1])
-            # slerp the palm too: a rotation commanded at once jumps the wrist joints by radians in
-            # one control step, which no policy can tell from the observation that precedes it
+            self.position = self._start[0] + alpha * (self._goal[0] - self._start[0])
+            # slerp the palm too: a rotation commanded at once jumps the wrist joints by radians
+            # in one control step, which no policy can tell from the observation that precedes it
             start_rotation = self._start[2]
             turn = pin.log3(start_rotation.T @ self._goal[2])
             self.palm_rotation = start_rotation @ pin.exp3(alpha * turn)
+            if segment.joint_space:  # each step's solution descends from the straight joint path
+                start, goal = self._joint_path
+                guide = start + alpha * (goal - start)
+                self.command = self.ik.solve(guide, pose(self.palm_rotation, self.position), iterations=30)
             if self.step_in_segment >= segment.steps:
                 self.index, self.step_in_segment, self._goal = self.index + 1, 0, None
                 if self.replan_needed(env, self.index - 1):
                     self.rotation, self.segments = self.plan(env)
                     self.index = 0
-        target = np.eye(4)
-        target[:3, :3], target[:3, 3] = self.palm_rotation, self.position
-        self.command = self.ik.solve(self.command, target, iterations=10)
+            if segment.joint_space:
+                self.command[7:] = self.hand
+                return self.command.astype(np.float32)
+        self.command = self.ik.solve(self.command, pose(self.palm_rotation, self.position), iterations=10)
         self.command[7:] = self.hand
         return self.command.astype(np.float32)
 
@@ -281,8 +299,8 @@ class GraspPourExpert(LiftThrowExpert):
     carry_height = 0.30  # bottle centre height while carrying
     pour_tilt = 1.9  # rad the palm pitches forward from facing down: the axis ends 19 degrees below
     # the horizontal, and the cap this low and this far short of the bowl's centre points at it
-    cap_above_rim = 0.03
-    cap_short = 0.075
+    cap_above_rim = 0.05
+    cap_short = 0.08
 
     def pour_pose(self, env: GraspPourEnv) -> tuple[np.ndarray, np.ndarray]:
         """Palm rotation and position that tip the bottle, as it sits in the hand now, into the bowl.
@@ -313,7 +331,7 @@ class GraspPourExpert(LiftThrowExpert):
         return rotation, [
             *segments,
             Segment(self.carry_target, closed_hand, 30),
-            Segment(pour(1), closed_hand, 50, rotation=pour(0)),
+            Segment(pour(1), closed_hand, 50, rotation=pour(0), joint_space=True),
             Segment(pour(1), closed_hand, 40, rotation=pour(0)),
         ]
 

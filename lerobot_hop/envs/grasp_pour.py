@@ -63,9 +63,14 @@ class GraspPourEnv(LiftThrowEnv):
         """The bottle's axis in the world, bottom to cap."""
         return self.data.xmat[self.object_body].reshape(3, 3)[:, 2].copy()
 
+    @property
+    def bowl_opening(self) -> np.ndarray:
+        """The centre of the bowl's opening (at its rim's height): where the cap must point."""
+        return self.bucket_centre + np.array([0.0, 0.0, self.config.bucket_height])
+
     def pour_error(self) -> float:
-        """Angle (rad) between the bottle's axis and the cap-to-bowl-centre direction."""
-        to_bowl = self.bucket_centre - self.cap_position()
+        """Angle (rad) between the bottle's axis and the cap-to-bowl-opening direction."""
+        to_bowl = self.bowl_opening - self.cap_position()
         cosine = self.bottle_axis() @ to_bowl / max(np.linalg.norm(to_bowl), 1e-9)
         return float(np.arccos(np.clip(cosine, -1.0, 1.0)))
 
@@ -75,7 +80,10 @@ class GraspPourEnv(LiftThrowEnv):
         cap = self.cap_position()
         over = float(np.linalg.norm(cap[:2] - self.bucket_centre[:2]))
         angle = self.pour_error()
-        pouring = over < cfg.bucket_radius and cap[2] > cfg.bucket_height and angle < cfg.pour_angle
+        # tipped past the horizontal (the cap below the base: what is inside runs out), over the bowl
+        tipped = self.bottle_axis()[2] < 0.0
+        above = over < cfg.bucket_radius and cap[2] > cfg.bucket_height
+        pouring = tipped and above and angle < cfg.pour_angle
         terms = {
             "cap_over_bowl": over,
             "pour_angle": angle,

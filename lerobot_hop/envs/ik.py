@@ -76,3 +76,26 @@ class ArmIK:
                 q[:NUM_ARM] + np.clip(step, -0.2, 0.2), self.limits[:, 0], self.limits[:, 1]
             )
         return q
+
+    def pose_error(self, q: np.ndarray, target: np.ndarray) -> float:
+        """Weighted pose error (m, with rotation_weight m/rad) of q's frame from `target`."""
+        pose = self.pose(q)
+        turn = pin.log3(pose[:3, :3].T @ np.asarray(target[:3, :3], dtype=np.float64))
+        return float(np.linalg.norm(np.concatenate([target[:3, 3] - pose[:3, 3], self.weights[3] * turn])))
+
+    def reach(self, q: np.ndarray, target: np.ndarray, iterations: int = 300) -> np.ndarray:
+        """A far pose's solution, solved from q and from q with a wrist roll joint (5 or 7) turned by
+        +-1 rad, the best kept (the nearest to q among equally good ones): descending from q alone can
+        slide joint 6 into its limit short of a hand turned over, where a nearby start finds the
+        solution on the same branch."""
+        starts = [np.array(q, dtype=np.float64)]
+        for joint in (4, 6):
+            for turn in (-1.0, 1.0):
+                start = starts[0].copy()
+                start[joint] += turn
+                starts.append(start)
+        solutions = [self.solve(start, target, iterations=iterations) for start in starts]
+        return min(
+            solutions,
+            key=lambda s: (round(self.pose_error(s, target), 3), float(np.abs(s - q)[:NUM_ARM].sum())),
+        )
