@@ -1,9 +1,9 @@
 """lerobot-hop: HOP (Hand-Object interaction Pretraining) for LeRobot.
 
 Importing the package registers the ``hop`` policy type (with its processor step) and the
-``hop_grasp_lift`` / ``hop_lift_throw`` / ``hop_grasp_drop`` / ``hop_open_cabinet`` env types and
-gym ids. Only the configuration modules are imported here; models, envs and MuJoCo scenes load when
-used.
+``hop_grasp_lift`` / ``hop_lift_throw`` / ``hop_grasp_drop`` / ``hop_grasp_pour`` /
+``hop_open_cabinet`` env types and gym ids. Only the configuration modules are imported here;
+models, envs and MuJoCo scenes load when used.
 """
 
 from importlib.util import find_spec

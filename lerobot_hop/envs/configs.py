@@ -155,13 +155,15 @@ class GraspPourConfig(LiftThrowConfig):
     objects: tuple[str, ...] = ("006_mustard_bottle",)
     bottle_masses: tuple[float, ...] = (0.10, 0.35)  # kg, one drawn per episode
     object_friction: float = 1.0  # the bottle's sliding friction (a printed, rubber-coated bottle)
+    object_torsional_friction: float = 0.03  # resists the bottle pivoting between the fingertips
     xy_noise: float = 0.02
     init_joint_noise: float = 0.3  # the paper's: uniform, every joint
     bucket_offset: tuple[float, float] = (0.0, -0.27)  # the bowl, to the robot's right
     bucket_radius: float = 0.11
     bucket_height: float = 0.06
-    # success: the cap above the rim, over the bowl (within its radius), its axis pointing within
-    # pour_angle of the bowl's centre, for success_hold_steps
+    # success: the bottle tipped past the horizontal, the cap above the rim and over the bowl (within
+    # its radius), its axis within pour_angle of the line to the centre of the bowl's opening, for
+    # success_hold_steps
     pour_angle: float = 0.6  # rad (~34 degrees)
     success_hold_steps: int = 10
     pour_weight: float = 1.0

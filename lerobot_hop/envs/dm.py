@@ -1,7 +1,7 @@
 """The HOP tasks as dm_control users expect them: `dm_env` environments with a `physics`.
 
     from lerobot_hop.envs import dm
-    env = dm.load("grasp_lift", seed=0)           # or "lift_throw", "grasp_drop", "open_cabinet"
+    env = dm.load("grasp_lift", seed=0)  # or "lift_throw", "grasp_drop", "grasp_pour", "open_cabinet"
     time_step = env.reset()
     time_step = env.step(time_step.observation["agent_pos"])
     from dm_control import viewer; viewer.launch(lambda: dm.load("grasp_lift"))   # needs a display
@@ -26,6 +26,7 @@ from lerobot_hop.envs.base import HopTaskEnv
 from lerobot_hop.envs.configs import EPISODE_LENGTH
 from lerobot_hop.envs.grasp_drop import GraspDropEnv
 from lerobot_hop.envs.grasp_lift import GraspLiftEnv
+from lerobot_hop.envs.grasp_pour import GraspPourEnv
 from lerobot_hop.envs.lift_throw import LiftThrowEnv
 from lerobot_hop.envs.open_cabinet import OpenCabinetEnv
 
@@ -33,6 +34,7 @@ TASKS: dict[str, type[HopTaskEnv]] = {
     "grasp_lift": GraspLiftEnv,
     "lift_throw": LiftThrowEnv,
     "grasp_drop": GraspDropEnv,
+    "grasp_pour": GraspPourEnv,
     "open_cabinet": OpenCabinetEnv,
 }
 

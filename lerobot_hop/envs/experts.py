@@ -27,6 +27,9 @@ from lerobot_hop.robot import ready_qpos
 # Hand postures (16 joints: ff, mf, rf, th x 4). Grasp postures oppose the thumb under the palm.
 HAND_OPEN = np.array([0.0, 0.3, 0.2, 0.2] * 3 + [1.396, 0.9, 0.3, 0.3])
 HAND_GRASP = np.array([0.0, 1.6, 1.0, 0.8] * 3 + [1.396, 0.9, 0.9, 1.0])
+# The grasp closed further (the servos squeeze harder against the object): a bottle tipped by its own
+# weight needs more grip than one lifted upright.
+HAND_SQUEEZE = np.array([0.0, 1.6, 1.4, 1.2] * 3 + [1.396, 1.1, 1.2, 1.4])
 # Fingers straight down, thumb swung aside: the rim grasp's and the drawer hook's approach posture.
 HAND_FINGERS_DOWN = np.array([0.0, 1.4, 0.1, 0.1] * 3 + [0.6, 0.2, 0.2, 0.2])
 # Rim grasp for wide, flat objects (the bowl): fingers down outside the far wall, the opposed thumb
@@ -152,6 +155,8 @@ class GraspLiftExpert(ScriptedExpert):
     max_squeeze_half_width = 0.065
     rim_finger_offset = -0.007  # palm origin to fingers' inner face, minus a 1 cm gap to the rim
     rim_palm_height = 0.15  # fingertips ~1.5 cm above the table
+    # the footprint axes a squeeze may span (thumb to fingers along one of them, or its opposite)
+    squeeze_axes: tuple[str, ...] = ("minor_axis", "major_axis")
 
     def grasp_frame(self, env: GraspLiftEnv) -> tuple[np.ndarray, np.ndarray, bool]:
         """Palm rotation and position at the grasp, and whether it is a rim grasp."""
@@ -164,10 +169,7 @@ class GraspLiftExpert(ScriptedExpert):
             forward = np.array([*radial, 0.0])
         else:
             # squeeze across a footprint principal axis (box faces), whichever is closest to radial
-            axes = [
-                rotation[:2, :2] @ a[:2]
-                for a in (env.geometry.model.minor_axis, env.geometry.model.major_axis)
-            ]
+            axes = [rotation[:2, :2] @ getattr(env.geometry.model, a)[:2] for a in self.squeeze_axes]
             candidates = [a / np.linalg.norm(a) for a in axes] + [-a / np.linalg.norm(a) for a in axes]
             forward = np.array([*max(candidates, key=lambda a: float(a @ radial)), 0.0])
         along = (hull - centre) @ forward
@@ -297,43 +299,77 @@ class GraspPourExpert(LiftThrowExpert):
     the bowl while moving the cap above the bowl, and hold it there."""
 
     carry_height = 0.30  # bottle centre height while carrying
-    pour_tilt = 1.9  # rad the palm pitches forward from facing down: the axis ends 19 degrees below
-    # the horizontal, and the cap this low and this far short of the bowl's centre points at it
+    pour_tilt = 2.0  # rad the palm pitches forward from facing down: the axis ends 25 degrees below
+    # the horizontal, within 15 degrees of the line from the cap, this high and this far short of the
+    # bowl's centre, to the centre of its opening
     cap_above_rim = 0.05
-    cap_short = 0.08
+    cap_short = 0.065
+    squeeze_hand = HAND_SQUEEZE
+    turn_steps = 50
+    lift_check_segment = 4  # after the rise, the approach, the close and 3 cm of lift
+    squeeze_axes = ("minor_axis",)  # across the bottle's narrow side: a grip across its wide side
+    # lets a tipped bottle slip out
 
     def pour_pose(self, env: GraspPourEnv) -> tuple[np.ndarray, np.ndarray]:
         """Palm rotation and position that tip the bottle, as it sits in the hand now, into the bowl.
 
         The fingers turn to point radially through the bowl, and the hand pitches forward about the
         horizontal axis across them: the squeeze (thumb to fingers) lies along the tipping direction,
-        so the bottle's weight presses on fingers and thumb instead of pivoting it between them."""
+        so the bottle's weight presses on fingers and thumb instead of pivoting it between them. A
+        bottle held askew is turned by the correction that points its axis where a square-held one's
+        (against the palm normal) would."""
         forward = np.array([*env.bucket_centre[:2], 0.0])
         forward /= np.linalg.norm(forward)
         rotation = pin.exp3(self.pour_tilt * np.cross([0.0, 0.0, 1.0], forward)) @ palm_down_rotation(forward)
+        held = rotation @ env.palm_rotation().T @ env.bottle_axis()
+        square = rotation @ np.array([-1.0, 0.0, 0.0])
+        turn = np.cross(held, square)
+        if np.linalg.norm(turn) > 1e-6:
+            angle = np.arctan2(np.linalg.norm(turn), held @ square)
+            rotation = pin.exp3(angle * turn / np.linalg.norm(turn)) @ rotation
         cap_in_palm = env.palm_rotation().T @ (env.cap_position() - env.palm_position())
         cap = env.bucket_centre - self.cap_short * forward
         cap[2] = env.config.bucket_height + self.cap_above_rim
         return rotation, cap - rotation @ cap_in_palm
 
     def plan(self, env: GraspPourEnv) -> tuple[np.ndarray, list[Segment]]:
-        rotation, segments, _, closed_hand = self.grasp_segments(env)
-        pose: list[tuple[np.ndarray, np.ndarray]] = []  # resolved once, when the pour starts
+        rotation, segments, open_hand, closed_hand = self.grasp_segments(env)
+        above_grasp = segments[0].position
 
-        def pour(index: int) -> Callable[[GraspPourEnv], np.ndarray]:
-            def resolve(env: GraspPourEnv) -> np.ndarray:
-                if not pose:
-                    pose.append(self.pour_pose(env))
-                return pose[0][index]
+        def rise(env: GraspPourEnv) -> np.ndarray:
+            # straight up first: from a start the joint noise put low, the way over would sweep the
+            # fingers through the standing bottle
+            return np.array([*env.palm_position()[:2], max(above_grasp[2], env.palm_position()[2])])
 
-            return resolve
-
+        turn, settle = PourTarget(self), PourTarget(self)
+        squeeze = self.squeeze_hand if np.array_equal(closed_hand, HAND_GRASP) else closed_hand
         return rotation, [
+            Segment(rise, open_hand, 15),
             *segments,
-            Segment(self.carry_target, closed_hand, 30),
-            Segment(pour(1), closed_hand, 50, rotation=pour(0), joint_space=True),
-            Segment(pour(1), closed_hand, 40, rotation=pour(0)),
+            Segment(self.carry_target, squeeze, 30),
+            Segment(turn.position, squeeze, self.turn_steps, rotation=turn.rotation, joint_space=True),
+            # aimed again from where the bottle sits in the hand after the turn (it slips a little)
+            Segment(settle.position, squeeze, 40, rotation=settle.rotation),
         ]
+
+
+class PourTarget:
+    """A segment's pour pose, computed from the bottle in the hand when the segment starts."""
+
+    def __init__(self, expert: GraspPourExpert):
+        self.expert = expert
+        self.pose: tuple[np.ndarray, np.ndarray] | None = None
+
+    def rotation(self, env: GraspPourEnv) -> np.ndarray:
+        return self._resolve(env)[0]
+
+    def position(self, env: GraspPourEnv) -> np.ndarray:
+        return self._resolve(env)[1]
+
+    def _resolve(self, env: GraspPourEnv) -> tuple[np.ndarray, np.ndarray]:
+        if self.pose is None:
+            self.pose = self.expert.pour_pose(env)
+        return self.pose
 
 
 class OpenCabinetExpert(ScriptedExpert):

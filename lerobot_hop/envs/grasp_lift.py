@@ -55,8 +55,12 @@ class GraspLiftEnv(HopTaskEnv):
     def _select_variant(self, rng: np.random.Generator) -> str:
         return self.objects[rng.integers(len(self.objects))].name
 
+    def _object_of(self, variant: str) -> ObjectSpec:
+        """The object a scene variant holds (a variant is an object's name here)."""
+        return object_spec(variant)
+
     def _build_scene(self, spec: mujoco.MjSpec, variant: str) -> None:
-        add_object(spec, object_spec(variant))
+        add_object(spec, self._object_of(variant))
 
     def _on_activate(self) -> None:
         self.object_body = self.model.body("object").id
@@ -65,7 +69,7 @@ class GraspLiftEnv(HopTaskEnv):
         self._object_qpos = self.model.joint("object_joint").qposadr[0]
         self._object_dof = self.model.joint("object_joint").dofadr[0]
         self.points_body = self.object_body
-        self.geometry = object_geometry(self.variant)
+        self.geometry = object_geometry(self._object_of(self.variant).name)
         self._points = self.geometry.surface_points(NUM_POINTS)
         self._centre_local = np.array([0.0, 0.0, self.geometry.height / 2])
         self.object_mass = float(self.model.body_subtreemass[self.object_body])

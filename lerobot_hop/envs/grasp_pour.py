@@ -2,20 +2,24 @@
 
 Scene: the grasp & lift scene with an upright bottle (the YCB mustard bottle's shape, 19 cm) at the
 table centre with a little noise in place and yaw, light or heavy (`GraspPourConfig.bottle_masses`,
-one drawn per episode, as the paper's 3D-printed and water-filled bottles), and lift & throw's open
-bowl, low and near, at a fixed place to the robot's right. Success: the cap over the bowl (within its
-radius) and above its rim, the bottle's axis pointing within `pour_angle` of the bowl's centre, for
-10 consecutive steps. Dense reward: the grasp & lift approach and lift terms, then, once lifted, the
-cap's distance to its pouring place above the bowl and the axis' angle to the bowl, and a bonus.
+one drawn per episode, as the paper's 3D-printed and water-filled bottles; a compiled scene each),
+and lift & throw's open bowl, low and near, at a fixed place to the robot's right. Success: the
+bottle tipped past the horizontal (cap below its base), the cap over the bowl (within its radius) and
+above its rim, its axis pointing within `pour_angle` of the centre of the bowl's opening, for
+`success_hold_steps` consecutive steps. Dense reward: the grasp & lift approach and lift terms, then,
+once lifted, the cap's distance from over the bowl and the axis' angle to its opening, and a bonus.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import mujoco
 import numpy as np
 
 from lerobot_hop.envs.configs import GraspPourConfig
 from lerobot_hop.envs.lift_throw import LiftThrowEnv
+from lerobot_hop.envs.objects import ObjectSpec, object_spec
 
 
 class GraspPourEnv(LiftThrowEnv):
@@ -29,31 +33,31 @@ class GraspPourEnv(LiftThrowEnv):
     ):
         super().__init__(config or GraspPourConfig(**kwargs), render_mode)
 
+    def _variants(self) -> tuple[str, ...]:
+        """One compiled scene per bottle mass, so the solver's per-body scales fit each bottle."""
+        return tuple(f"{obj.name}@{mass:g}kg" for obj in self.objects for mass in self.config.bottle_masses)
+
+    def _select_variant(self, rng: np.random.Generator) -> str:
+        variants = self._variants()
+        return variants[rng.integers(len(variants))]
+
+    def _object_of(self, variant: str) -> ObjectSpec:
+        name, mass = variant.split("@")
+        bottle = replace(object_spec(name), friction=self.config.object_friction)
+        return replace(bottle, mass=float(mass.removesuffix("kg")))
+
     def _build_scene(self, spec: mujoco.MjSpec, variant: str) -> None:
         super()._build_scene(spec, variant)
         for geom in spec.body("object").geoms:
-            if geom.contype:
-                geom.friction[0] = self.config.object_friction
+            if geom.contype:  # torsional friction: a squeezed bottle tipped by its weight pivots without
+                geom.condim = 4
+                geom.friction[1] = self.config.object_torsional_friction
 
     def _on_activate(self) -> None:
         super()._on_activate()
         vertices = self.geometry.hull_vertices
         top = vertices[vertices[:, 2] > self.geometry.height - 0.02]
         self._cap_local = np.array([*top[:, :2].mean(axis=0), self.geometry.height])
-        # the compiled model's own mass and inertia, before any episode rescaled them
-        self._nominal = getattr(self, "_nominal", None) or (
-            float(self.model.body_mass[self.object_body]),
-            self.model.body_inertia[self.object_body].copy(),
-        )
-
-    def _initialize_episode(self, rng: np.random.Generator) -> None:
-        super()._initialize_episode(rng)
-        masses = self.config.bottle_masses
-        self.bottle_mass = float(masses[rng.integers(len(masses))])
-        mass, inertia = self._nominal
-        self.model.body_mass[self.object_body] = self.bottle_mass
-        self.model.body_inertia[self.object_body] = inertia * (self.bottle_mass / mass)
-        self.object_mass = self.bottle_mass
 
     def cap_position(self) -> np.ndarray:
         rotation = self.data.xmat[self.object_body].reshape(3, 3)
@@ -96,5 +100,5 @@ class GraspPourEnv(LiftThrowEnv):
     def _task_state(self) -> np.ndarray:
         cap = self.cap_position()
         return np.concatenate(
-            [super()._task_state(), cap, self.bottle_axis(), [self.pour_error(), self.bottle_mass]]
+            [super()._task_state(), cap, self.bottle_axis(), [self.pour_error(), self.object_mass]]
         )

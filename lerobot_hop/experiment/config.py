@@ -34,6 +34,7 @@ TASK_CONDITIONS = {
     "hop_grasp_lift": CONDITIONS,
     "hop_lift_throw": CONDITIONS,
     "hop_grasp_drop": ("nominal", "disturbance"),
+    "hop_grasp_pour": ("nominal", "disturbance"),
     "hop_open_cabinet": ("nominal",),
 }
 CONFIGS_DIR = Path(__file__).parent / "configs"

@@ -36,6 +36,7 @@ OPTION_FLAGS = {
     "hop_grasp_lift": ("success_radius", "0.07", 0.07),
     "hop_lift_throw": ("bucket_radius", "0.1", 0.1),
     "hop_grasp_drop": ("base_size", "[0.1,0.1,0.05]", (0.1, 0.1, 0.05)),
+    "hop_grasp_pour": ("pour_angle", "0.5", 0.5),
     "hop_open_cabinet": ("travel", "0.3", 0.3),
 }
 

@@ -147,6 +147,37 @@ def test_disturbance_pushes_only_a_held_object(make_env):
     assert held_steps > 20
 
 
+def test_pour_counts_only_a_bottle_tipped_into_the_bowl(make_env):
+    """Grasp & pour's check on poses set by hand: the cap above the bowl's near side, the bottle tipped
+    toward the opening, counts; the same cap with the bottle upright, tipped away, or the whole pose
+    moved off the bowl does not."""
+    env = make_env("hop_grasp_pour")
+    env.reset(seed=0)
+    opening = env.bowl_opening
+    radial = np.array([*opening[:2], 0.0]) / np.linalg.norm(opening[:2])
+    cap = opening - 0.08 * radial + [0.0, 0.0, 0.05]
+
+    def pours(cap: np.ndarray, axis: np.ndarray) -> bool:
+        axis = axis / np.linalg.norm(axis)
+        side = np.cross(axis, [1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.cross(axis, [0.0, 1.0, 0.0])
+        side /= np.linalg.norm(side)
+        rotation = np.stack([np.cross(side, axis), side, axis], axis=1)  # columns x, y, z = axis
+        quaternion = np.zeros(4)
+        mujoco.mju_mat2Quat(quaternion, rotation.ravel())
+        address = env._object_qpos
+        env.data.qpos[address : address + 7] = [*(cap - rotation @ env._cap_local), *quaternion]
+        mujoco.mj_forward(env.model, env.data)
+        np.testing.assert_allclose(env.cap_position(), cap, atol=1e-9)
+        return env._goal_terms(env.object_centre(), lifted=True)[1]
+
+    toward = opening - cap
+    assert pours(cap, toward)
+    assert not pours(cap, np.array([0.0, 0.0, 1.0]))  # upright: nothing runs out
+    assert not pours(cap, toward * [-1.0, -1.0, 1.0])  # tipped, but away from the bowl
+    off_the_bowl = cap - 0.2 * radial
+    assert not pours(off_the_bowl, opening - off_the_bowl)  # points at it from beyond its rim
+
+
 @pytest.mark.parametrize("name", ["036_wood_block", "024_bowl"])  # the heaviest; the rim grasp near the table
 def test_contact_physics_is_stable_during_a_grasp(make_env, name):
     """No NaNs, no object sinking into the table, no deep hand-table penetration."""
