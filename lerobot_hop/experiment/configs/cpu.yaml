@@ -3,8 +3,8 @@
 # best (`lerobot_hop.experiment.select`) is tested on 50 episodes. Budgets: the hop arms 9000 steps
 # (the paper's), diffusion and ACT 20,000 (the paper saw diffusion plateau by 15,000), each with its
 # own optimiser and schedule. Listed in the order it runs: grasp & lift at 50 demos (every arm,
-# 3 seeds), then at 10 demos, then the other tasks, then grasp & drop (15 demos, point cloud and
-# depth); each run's other conditions and its
+# 3 seeds), then at 10 demos, then the other tasks, then grasp & drop and grasp & pour (15 demos,
+# point cloud and depth); each run's other conditions and its
 # equal-budget test (every arm at step 9000) follow the whole grid. Runs in parts: finished units
 # are cached, an interrupted training run resumes from its last checkpoint.
 scale: cpu
@@ -38,8 +38,15 @@ tasks:
     seeds: [0]
     arms: [hop_pretrained, hop_scratch, diffusion, act]
     conditions: [nominal]
-  # the paper's real-robot table, simulated: Grasp & Drop at its 15 demos, point cloud and depth
+  # the paper's real-robot table, simulated: Grasp & Drop and Grasp & Pour at its 15 demos, point cloud
+  # and depth
   - task: hop_grasp_drop
+    num_demos: [15]
+    seeds: [0, 1, 2]
+    arms: [hop_pretrained, hop_scratch, diffusion, act, hop_depth_pretrained, hop_depth_scratch,
+           diffusion_depth]
+    conditions: [nominal]
+  - task: hop_grasp_pour
     num_demos: [15]
     seeds: [0, 1, 2]
     arms: [hop_pretrained, hop_scratch, diffusion, act, hop_depth_pretrained, hop_depth_scratch,

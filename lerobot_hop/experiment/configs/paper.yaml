@@ -31,8 +31,14 @@ tasks:
     seeds: [0, 1, 2]
     arms: [hop_depth_pretrained, hop_depth_scratch, diffusion_depth]
     conditions: [nominal, disturbance, held_out]
-  # the real-robot table's Grasp & Drop (15 demos), both observations
+  # the real-robot table's Grasp & Drop and Grasp & Pour (15 demos), both observations
   - task: hop_grasp_drop
+    num_demos: [15]
+    seeds: [0, 1, 2]
+    arms: [hop_pretrained, hop_scratch, diffusion, act, hop_depth_pretrained, hop_depth_scratch,
+           diffusion_depth]
+    conditions: [nominal, disturbance]
+  - task: hop_grasp_pour
     num_demos: [15]
     seeds: [0, 1, 2]
     arms: [hop_pretrained, hop_scratch, diffusion, act, hop_depth_pretrained, hop_depth_scratch,
