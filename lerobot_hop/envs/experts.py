@@ -18,6 +18,7 @@ import pinocchio as pin
 from lerobot_hop.envs.base import HopTaskEnv
 from lerobot_hop.envs.grasp_drop import GraspDropEnv
 from lerobot_hop.envs.grasp_lift import GraspLiftEnv
+from lerobot_hop.envs.grasp_pour import GraspPourEnv
 from lerobot_hop.envs.ik import ArmIK
 from lerobot_hop.envs.lift_throw import LiftThrowEnv
 from lerobot_hop.envs.open_cabinet import OpenCabinetEnv
@@ -26,6 +27,9 @@ from lerobot_hop.robot import ready_qpos
 # Hand postures (16 joints: ff, mf, rf, th x 4). Grasp postures oppose the thumb under the palm.
 HAND_OPEN = np.array([0.0, 0.3, 0.2, 0.2] * 3 + [1.396, 0.9, 0.3, 0.3])
 HAND_GRASP = np.array([0.0, 1.6, 1.0, 0.8] * 3 + [1.396, 0.9, 0.9, 1.0])
+# The grasp closed further (the servos squeeze harder against the object): a bottle tipped by its own
+# weight needs more grip than one lifted upright.
+HAND_SQUEEZE = np.array([0.0, 1.6, 1.4, 1.2] * 3 + [1.396, 1.1, 1.2, 1.4])
 # Fingers straight down, thumb swung aside: the rim grasp's and the drawer hook's approach posture.
 HAND_FINGERS_DOWN = np.array([0.0, 1.4, 0.1, 0.1] * 3 + [0.6, 0.2, 0.2, 0.2])
 # Rim grasp for wide, flat objects (the bowl): fingers down outside the far wall, the opposed thumb
@@ -39,11 +43,23 @@ Target = np.ndarray | Callable[[HopTaskEnv], np.ndarray]
 
 @dataclass
 class Segment:
-    """Move the palm to `position` (world) and the hand to `hand` over `steps` control steps."""
+    """Move the palm to `position` (world) and the hand to `hand` over `steps` control steps, turning
+    the palm to `rotation` (default: the plan's). With `joint_space`, the arm goes to the goal's IK
+    solution (on either wrist branch) along a straight line in joint space: a hand turned over that
+    Cartesian tracking would drive into a joint limit."""
 
     position: Target
     hand: np.ndarray
     steps: int
+    rotation: Target | None = None
+    joint_space: bool = False
+
+
+def pose(rotation: np.ndarray, position: np.ndarray) -> np.ndarray:
+    """The 4x4 homogeneous pose."""
+    homogeneous = np.eye(4)
+    homogeneous[:3, :3], homogeneous[:3, 3] = rotation, position
+    return homogeneous
 
 
 def palm_down_rotation(forward: np.ndarray) -> np.ndarray:
@@ -79,7 +95,7 @@ class ScriptedExpert(abc.ABC):
         self.palm_rotation = pose[:3, :3].copy()  # commanded now; turns toward self.rotation per segment
         self.index, self.step_in_segment = 0, 0
         self._start = (self.position, self.hand, self.palm_rotation)
-        self._goal: tuple[np.ndarray, np.ndarray] | None = None
+        self._goal: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def replan_needed(self, env: HopTaskEnv, finished: int) -> bool:
         """Called when segment `finished` ends; True restarts the plan from the current state."""
@@ -90,25 +106,38 @@ class ScriptedExpert(abc.ABC):
             segment = self.segments[self.index]
             if self._goal is None:
                 target = segment.position(env) if callable(segment.position) else segment.position
+                rotation = segment.rotation(env) if callable(segment.rotation) else segment.rotation
                 self._start = (self.position, self.hand, self.palm_rotation)
-                self._goal = (np.asarray(target), segment.hand)
+                self._goal = (
+                    np.asarray(target),
+                    segment.hand,
+                    self.rotation if rotation is None else rotation,
+                )
+                if segment.joint_space:
+                    goal_pose = pose(self._goal[2], self._goal[0])
+                    self._joint_path = (self.command.copy(), self.ik.reach(self.command, goal_pose))
             self.step_in_segment += 1
             alpha = self.step_in_segment / segment.steps
-            self.position = self._start[0] + alpha * (self._goal[0] - self._start[0])
             self.hand = self._start[1] + alpha * (self._goal[1] - self._start[1])
-            # slerp the palm too: a rotation commanded at once jumps the wrist joints by radians in
-            # one control step, which no policy can tell from the observation that precedes it
+            self.position = self._start[0] + alpha * (self._goal[0] - self._start[0])
+            # slerp the palm too: a rotation commanded at once jumps the wrist joints by radians
+            # in one control step, which no policy can tell from the observation that precedes it
             start_rotation = self._start[2]
-            turn = pin.log3(start_rotation.T @ self.rotation)
+            turn = pin.log3(start_rotation.T @ self._goal[2])
             self.palm_rotation = start_rotation @ pin.exp3(alpha * turn)
+            if segment.joint_space:  # each step's solution descends from the straight joint path
+                start, goal = self._joint_path
+                guide = start + alpha * (goal - start)
+                self.command = self.ik.solve(guide, pose(self.palm_rotation, self.position), iterations=30)
             if self.step_in_segment >= segment.steps:
                 self.index, self.step_in_segment, self._goal = self.index + 1, 0, None
                 if self.replan_needed(env, self.index - 1):
                     self.rotation, self.segments = self.plan(env)
                     self.index = 0
-        target = np.eye(4)
-        target[:3, :3], target[:3, 3] = self.palm_rotation, self.position
-        self.command = self.ik.solve(self.command, target, iterations=10)
+            if segment.joint_space:
+                self.command[7:] = self.hand
+                return self.command.astype(np.float32)
+        self.command = self.ik.solve(self.command, pose(self.palm_rotation, self.position), iterations=10)
         self.command[7:] = self.hand
         return self.command.astype(np.float32)
 
@@ -126,6 +155,8 @@ class GraspLiftExpert(ScriptedExpert):
     max_squeeze_half_width = 0.065
     rim_finger_offset = -0.007  # palm origin to fingers' inner face, minus a 1 cm gap to the rim
     rim_palm_height = 0.15  # fingertips ~1.5 cm above the table
+    # the footprint axes a squeeze may span (thumb to fingers along one of them, or its opposite)
+    squeeze_axes: tuple[str, ...] = ("minor_axis", "major_axis")
 
     def grasp_frame(self, env: GraspLiftEnv) -> tuple[np.ndarray, np.ndarray, bool]:
         """Palm rotation and position at the grasp, and whether it is a rim grasp."""
@@ -138,10 +169,7 @@ class GraspLiftExpert(ScriptedExpert):
             forward = np.array([*radial, 0.0])
         else:
             # squeeze across a footprint principal axis (box faces), whichever is closest to radial
-            axes = [
-                rotation[:2, :2] @ a[:2]
-                for a in (env.geometry.model.minor_axis, env.geometry.model.major_axis)
-            ]
+            axes = [rotation[:2, :2] @ getattr(env.geometry.model, a)[:2] for a in self.squeeze_axes]
             candidates = [a / np.linalg.norm(a) for a in axes] + [-a / np.linalg.norm(a) for a in axes]
             forward = np.array([*max(candidates, key=lambda a: float(a @ radial)), 0.0])
         along = (hull - centre) @ forward
@@ -264,6 +292,84 @@ class GraspDropExpert(LiftThrowExpert):
             Segment(self.over_bowl(self.release_height), open_hand, 15),
             Segment(self.retreat_target, open_hand, 30),
         ]
+
+
+class GraspPourExpert(LiftThrowExpert):
+    """Grasp the bottle from above, lift it, then tip it about the horizontal axis across the way to
+    the bowl while moving the cap above the bowl, and hold it there."""
+
+    carry_height = 0.30  # bottle centre height while carrying
+    pour_tilt = 2.0  # rad the palm pitches forward from facing down: the axis ends 25 degrees below
+    # the horizontal, within 15 degrees of the line from the cap, this high and this far short of the
+    # bowl's centre, to the centre of its opening
+    cap_above_rim = 0.05
+    cap_short = 0.065
+    squeeze_hand = HAND_SQUEEZE
+    turn_steps = 50
+    lift_check_segment = 4  # after the rise, the approach, the close and 3 cm of lift
+    squeeze_axes = ("minor_axis",)  # across the bottle's narrow side: a grip across its wide side
+    # lets a tipped bottle slip out
+
+    def pour_pose(self, env: GraspPourEnv) -> tuple[np.ndarray, np.ndarray]:
+        """Palm rotation and position that tip the bottle, as it sits in the hand now, into the bowl.
+
+        The fingers turn to point radially through the bowl, and the hand pitches forward about the
+        horizontal axis across them: the squeeze (thumb to fingers) lies along the tipping direction,
+        so the bottle's weight presses on fingers and thumb instead of pivoting it between them. A
+        bottle held askew is turned by the correction that points its axis where a square-held one's
+        (against the palm normal) would."""
+        forward = np.array([*env.bucket_centre[:2], 0.0])
+        forward /= np.linalg.norm(forward)
+        rotation = pin.exp3(self.pour_tilt * np.cross([0.0, 0.0, 1.0], forward)) @ palm_down_rotation(forward)
+        held = rotation @ env.palm_rotation().T @ env.bottle_axis()
+        square = rotation @ np.array([-1.0, 0.0, 0.0])
+        turn = np.cross(held, square)
+        if np.linalg.norm(turn) > 1e-6:
+            angle = np.arctan2(np.linalg.norm(turn), held @ square)
+            rotation = pin.exp3(angle * turn / np.linalg.norm(turn)) @ rotation
+        cap_in_palm = env.palm_rotation().T @ (env.cap_position() - env.palm_position())
+        cap = env.bucket_centre - self.cap_short * forward
+        cap[2] = env.config.bucket_height + self.cap_above_rim
+        return rotation, cap - rotation @ cap_in_palm
+
+    def plan(self, env: GraspPourEnv) -> tuple[np.ndarray, list[Segment]]:
+        rotation, segments, open_hand, closed_hand = self.grasp_segments(env)
+        above_grasp = segments[0].position
+
+        def rise(env: GraspPourEnv) -> np.ndarray:
+            # straight up first: from a start the joint noise put low, the way over would sweep the
+            # fingers through the standing bottle
+            return np.array([*env.palm_position()[:2], max(above_grasp[2], env.palm_position()[2])])
+
+        turn, settle = PourTarget(self), PourTarget(self)
+        squeeze = self.squeeze_hand if np.array_equal(closed_hand, HAND_GRASP) else closed_hand
+        return rotation, [
+            Segment(rise, open_hand, 15),
+            *segments,
+            Segment(self.carry_target, squeeze, 30),
+            Segment(turn.position, squeeze, self.turn_steps, rotation=turn.rotation, joint_space=True),
+            # aimed again from where the bottle sits in the hand after the turn (it slips a little)
+            Segment(settle.position, squeeze, 40, rotation=settle.rotation),
+        ]
+
+
+class PourTarget:
+    """A segment's pour pose, computed from the bottle in the hand when the segment starts."""
+
+    def __init__(self, expert: GraspPourExpert):
+        self.expert = expert
+        self.pose: tuple[np.ndarray, np.ndarray] | None = None
+
+    def rotation(self, env: GraspPourEnv) -> np.ndarray:
+        return self._resolve(env)[0]
+
+    def position(self, env: GraspPourEnv) -> np.ndarray:
+        return self._resolve(env)[1]
+
+    def _resolve(self, env: GraspPourEnv) -> tuple[np.ndarray, np.ndarray]:
+        if self.pose is None:
+            self.pose = self.expert.pour_pose(env)
+        return self.pose
 
 
 class OpenCabinetExpert(ScriptedExpert):
