@@ -222,6 +222,16 @@ def _protocol(cfg: ExperimentConfig) -> list[str]:
             budget = f"{training.steps} steps at batch {training.batch_size}"
             steps = training.checkpoint_steps()
             lines.append(f"- {label} ({', '.join(used)}): {budget}, checkpoints at {steps}")
+    if any(a in arms for a in BASELINE_ARMS):
+        d, act = cfg.diffusion, cfg.act
+        lines.append(
+            f"- diffusion: LeRobot's, down_dims {d.down_dims}, {d.noise_scheduler_type} "
+            f"{d.num_inference_steps} steps, horizon {d.horizon}, {d.n_action_steps} actions per query; "
+            "ACT: LeRobot's, dim_model "
+            f"{act.dim_model}, feed-forward {act.dim_feedforward}, chunk {act.chunk_size}, "
+            f"{act.n_action_steps} actions per query; both see the flattened point cloud as "
+            "environment_state, normalised"
+        )
     if e.validation_episodes:
         lines.append(
             f"- every checkpoint scored on {e.validation_episodes} validation episodes (seeds from "
@@ -234,16 +244,10 @@ def _protocol(cfg: ExperimentConfig) -> list[str]:
 
 
 def markdown(cfg: ExperimentConfig, results: dict) -> str:
-    d = cfg.diffusion
     lines = [
         f"# HOP BC experiment — scale `{cfg.scale}`",
         "",
         *_protocol(cfg),
-        f"- diffusion: LeRobot's, down_dims {d.down_dims}, {d.noise_scheduler_type} {d.num_inference_steps} "
-        f"steps, horizon {d.horizon}, {d.n_action_steps} actions per query; ACT: LeRobot's, dim_model "
-        f"{cfg.act.dim_model}, feed-forward {cfg.act.dim_feedforward}, chunk {cfg.act.chunk_size}, "
-        f"{cfg.act.n_action_steps} actions per query; both see the flattened point cloud as "
-        "environment_state, normalised",
         "",
         "Each cell: success of the tested checkpoint, mean ± std over seeds, [Wilson 95 % interval of the "
         "episodes pooled over seeds] (seeds × episodes).",
