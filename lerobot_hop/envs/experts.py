@@ -44,9 +44,9 @@ Target = np.ndarray | Callable[[HopTaskEnv], np.ndarray]
 @dataclass
 class Segment:
     """Move the palm to `position` (world) and the hand to `hand` over `steps` control steps, turning
-    the palm to `rotation` (default: the plan's). With `joint_space`, the arm goes to the goal's IK
-    solution (on either wrist branch) along a straight line in joint space: a hand turned over that
-    Cartesian tracking would drive into a joint limit."""
+    the palm to `rotation` (default: the plan's). With `joint_space`, each step's IK starts from the
+    straight joint-space line to the goal's solution (`ArmIK.reach`) instead of the last command: a
+    hand turned over that warm-started tracking would drive into a joint limit."""
 
     position: Target
     hand: np.ndarray
@@ -102,6 +102,7 @@ class ScriptedExpert(abc.ABC):
         return False
 
     def act(self, env: HopTaskEnv) -> np.ndarray:
+        seed, iterations = self.command, 10  # warm-started from the last command
         if self.index < len(self.segments):
             segment = self.segments[self.index]
             if self._goal is None:
@@ -127,17 +128,13 @@ class ScriptedExpert(abc.ABC):
             self.palm_rotation = start_rotation @ pin.exp3(alpha * turn)
             if segment.joint_space:  # each step's solution descends from the straight joint path
                 start, goal = self._joint_path
-                guide = start + alpha * (goal - start)
-                self.command = self.ik.solve(guide, pose(self.palm_rotation, self.position), iterations=30)
+                seed, iterations = start + alpha * (goal - start), 30
             if self.step_in_segment >= segment.steps:
                 self.index, self.step_in_segment, self._goal = self.index + 1, 0, None
                 if self.replan_needed(env, self.index - 1):
                     self.rotation, self.segments = self.plan(env)
                     self.index = 0
-            if segment.joint_space:
-                self.command[7:] = self.hand
-                return self.command.astype(np.float32)
-        self.command = self.ik.solve(self.command, pose(self.palm_rotation, self.position), iterations=10)
+        self.command = self.ik.solve(seed, pose(self.palm_rotation, self.position), iterations=iterations)
         self.command[7:] = self.hand
         return self.command.astype(np.float32)
 

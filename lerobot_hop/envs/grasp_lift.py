@@ -53,7 +53,8 @@ class GraspLiftEnv(HopTaskEnv):
         return tuple(obj.name for obj in self.objects)
 
     def _select_variant(self, rng: np.random.Generator) -> str:
-        return self.objects[rng.integers(len(self.objects))].name
+        variants = self._variants()
+        return variants[rng.integers(len(variants))]
 
     def _object_of(self, variant: str) -> ObjectSpec:
         """The object a scene variant holds (a variant is an object's name here)."""

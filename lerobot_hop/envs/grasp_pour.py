@@ -37,10 +37,6 @@ class GraspPourEnv(LiftThrowEnv):
         """One compiled scene per bottle mass, so the solver's per-body scales fit each bottle."""
         return tuple(f"{obj.name}@{mass:g}kg" for obj in self.objects for mass in self.config.bottle_masses)
 
-    def _select_variant(self, rng: np.random.Generator) -> str:
-        variants = self._variants()
-        return variants[rng.integers(len(variants))]
-
     def _object_of(self, variant: str) -> ObjectSpec:
         name, mass = variant.split("@")
         bottle = replace(object_spec(name), friction=self.config.object_friction)
@@ -60,12 +56,12 @@ class GraspPourEnv(LiftThrowEnv):
         self._cap_local = np.array([*top[:, :2].mean(axis=0), self.geometry.height])
 
     def cap_position(self) -> np.ndarray:
-        rotation = self.data.xmat[self.object_body].reshape(3, 3)
-        return self.data.xpos[self.object_body] + rotation @ self._cap_local
+        origin, rotation = self.object_pose()
+        return origin + rotation @ self._cap_local
 
     def bottle_axis(self) -> np.ndarray:
         """The bottle's axis in the world, bottom to cap."""
-        return self.data.xmat[self.object_body].reshape(3, 3)[:, 2].copy()
+        return self.object_pose()[1][:, 2]
 
     @property
     def bowl_opening(self) -> np.ndarray:
