@@ -7,8 +7,10 @@ import subprocess
 import sys
 import threading
 import time
+from dataclasses import asdict
 from pathlib import Path
 
+import draccus
 import numpy as np
 import pandas as pd
 import pytest
@@ -26,6 +28,7 @@ from lerobot_hop.experiment.config import (
     TASK_CONDITIONS,
     EvalConfig,
     ExperimentConfig,
+    HopNetworkConfig,
     TaskRuns,
     TrainingConfig,
 )
@@ -34,6 +37,7 @@ from lerobot_hop.experiment.report import episode_successes, loss_curve, mcnemar
 from lerobot_hop.experiment.select import SelectConfig, select
 from lerobot_hop.experiment.units import Unit, claim, run_unit, run_units, start_unit
 from lerobot_hop.features import STATE
+from lerobot_hop.policies.hop.configuration_hop import HOPConfig
 
 # like lerobot-train: refuses an existing output directory, then writes its output
 WRITE = "import pathlib, sys; out = pathlib.Path(sys.argv[1]); out.mkdir(); (out / 'out').write_text('ok')"
@@ -201,6 +205,28 @@ def test_pretrained_arms_finetune_their_own_prior(tmp_path):
             assert flag(run.train.command, "policy.path") == str(checkpoint(prior))
             unmask = ["--policy.mask_object_observation=false"] if run.arm == "hand_only_pretrained" else []
             assert [a for a in run.train.command if a.startswith("--policy.mask_object")] == unmask
+
+
+def test_every_hop_network_from_initialisation_has_the_experiment_size(tmp_path):
+    """The priors and the scratch arms are built at `hop`'s size (the policy's own by default); a
+    pretrained arm takes its prior's size, so the pair compared differs only in its initialisation."""
+    assert asdict(ExperimentConfig().hop) == {k: getattr(HOPConfig(), k) for k in asdict(HopNetworkConfig())}
+    cfg = parse(["--scale=cpu", f"--output_dir={tmp_path}", "--hop.dim_model=96", "--hop.n_layers=3"])
+    units, runs = build_plan(cfg)
+    fresh = [u for u in units if "--policy.type=hop" in u.command]
+    assert {u.workdir.name for u in fresh if u.name.startswith("pretrain")} == set(cfg.priors)
+    assert {r.arm for r in runs if r.train in fresh} == {"hop_scratch", "hop_depth_scratch"}
+    size_flags = ("--policy.dim_model", "--policy.n_layers", "--policy.n_heads", "--policy.pointnet")
+    for unit in fresh:
+        assert (flag(unit.command, "policy.dim_model"), flag(unit.command, "policy.n_layers")) == ("96", "3")
+    for run in runs:
+        if run.arm.endswith("_pretrained"):
+            assert not [a for a in run.train.command if a.startswith(size_flags)]
+    prior = next(u for u in fresh if u.workdir.name == "hop")
+    size = [a.replace("--policy.", "--") for a in prior.command if a.startswith(size_flags)]
+    built = draccus.parse(HOPConfig, args=size)  # the flags as lerobot-train's parser reads them
+    assert (built.dim_model, built.n_layers) == (96, 3)
+    assert built.pointnet_hidden_dims == cfg.hop.pointnet_hidden_dims
 
 
 def test_validation_seeds_must_not_overlap_test_seeds():

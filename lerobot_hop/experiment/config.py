@@ -77,6 +77,18 @@ class TrainingConfig:
 
 
 @dataclass
+class HopNetworkConfig:
+    """The hop network's size, for every hop network trained from initialisation: the priors and the
+    scratch arms alike (a pretrained arm inherits its prior's). The defaults are the policy's own
+    (`HOPConfig`); the demo shrinks it so that a 2-core machine trains it in minutes."""
+
+    dim_model: int = 192
+    n_layers: int = 4
+    n_heads: int = 4
+    pointnet_hidden_dims: list[int] = field(default_factory=lambda: [64, 64])
+
+
+@dataclass
 class DiffusionArmConfig:
     """LeRobot's diffusion policy, sized for a CPU (its 266M-parameter default is ~12 s a step here)."""
 
@@ -158,6 +170,7 @@ class ExperimentConfig:
     pretrain: TrainingConfig = field(default_factory=TrainingConfig)
     bc: TrainingConfig = field(default_factory=TrainingConfig)  # the hop arms' finetuning
     baseline: TrainingConfig = field(default_factory=TrainingConfig)  # diffusion and ACT (BASELINE_ARMS)
+    hop: HopNetworkConfig = field(default_factory=HopNetworkConfig)
     diffusion: DiffusionArmConfig = field(default_factory=DiffusionArmConfig)
     act: ActArmConfig = field(default_factory=ActArmConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)

@@ -45,7 +45,7 @@ CORPUS_REPO_ID = "local/hop_corpus"
 DEPTH_CORPUS_REPO_ID = "local/hop_corpus_depth"
 DEPTH_SIZE = 128  # the envs' and the depth corpus's default depth_size
 # the hop policy's object encoder for the depth arms (its dataset also holds the point cloud)
-HOP_DEPTH = ["--policy.type=hop", "--policy.object_observation=depth"]
+DEPTH_OBJECT = "--policy.object_observation=depth"
 # demo seeds of run seed s start here; evaluation seeds (EvalConfig.seed, 1000 + episode) stay below
 DEMO_SEED_STRIDE = 10_000
 ENV = {"HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
@@ -122,6 +122,16 @@ def _train_command(
     return command
 
 
+def _hop_init(cfg: ExperimentConfig, *flags: str) -> list[str]:
+    """A hop network from initialisation (a prior or a scratch arm), at the experiment's size."""
+    net = cfg.hop
+    return [
+        "--policy.type=hop", f"--policy.dim_model={net.dim_model}", f"--policy.n_layers={net.n_layers}",
+        f"--policy.n_heads={net.n_heads}",
+        f"--policy.pointnet_hidden_dims=[{','.join(map(str, net.pointnet_hidden_dims))}]", *flags,
+    ]  # fmt: skip
+
+
 def corpus_repo_id(depth: bool) -> str:
     return DEPTH_CORPUS_REPO_ID if depth else CORPUS_REPO_ID
 
@@ -143,12 +153,8 @@ def corpus_unit(cfg: ExperimentConfig, depth: bool = False) -> Unit:
 
 
 def prior_unit(cfg: ExperimentConfig, prior: str, corpus: Unit) -> Unit:
-    if prior == "hop_depth":
-        init = HOP_DEPTH
-    else:
-        init = ["--policy.type=hop"]
-        if prior == "hand_only":
-            init = [*init, "--policy.mask_object_observation=true"]
+    flags = {"hop_depth": [DEPTH_OBJECT], "hand_only": ["--policy.mask_object_observation=true"]}
+    init = _hop_init(cfg, *flags.get(prior, []))
     out = cfg.output_dir / "priors" / prior
     dataset = corpus.workdir / "dataset"
     repo_id = corpus_repo_id(depth=prior == "hop_depth")
@@ -252,9 +258,9 @@ def bc_unit(
     elif baseline:
         init = _diffusion_init(cfg, depth=arm == "diffusion_depth")
     elif arm == "hop_scratch":
-        init = ["--policy.type=hop"]
+        init = _hop_init(cfg)
     elif arm == "hop_depth_scratch":
-        init = HOP_DEPTH
+        init = _hop_init(cfg, DEPTH_OBJECT)
     else:
         prior = priors[PRIOR_OF_ARM[arm]]
         init = [f"--policy.path={checkpoint(prior)}"]
