@@ -47,6 +47,7 @@ RENDER_CAMERA = "task_view"  # oblique view from the robot's front right; sees o
 RENDER_CAMERA_POS = np.array([1.55, -1.0, 1.0])
 RENDER_CAMERA_TARGET = np.array([0.5, -0.05, 0.2])
 DEPTH_RANGE = (0.3, 2.5)  # metres mapped onto the uint8 depth image
+START_DRAWS = 20  # joint-noise draws at most per reset, until the robot starts clear of the scene
 
 
 @dataclass
@@ -159,15 +160,18 @@ class HopTaskEnv(gym.Env, abc.ABC):
         super().reset(seed=seed)
         rng = self.np_random
         self._activate(self._select_variant(rng))
-        mujoco.mj_resetData(self.model, self.data)
-        noise = self.config.init_joint_noise
-        q0 = ready_qpos() + rng.uniform(-noise, noise, NUM_JOINTS)
-        limits = joint_limits()
-        q0 = np.clip(q0, limits[:, 0], limits[:, 1])
-        self.data.qpos[self._qpos_idx] = q0
-        self.data.ctrl[self._act_idx] = q0
-        self._initialize_episode(rng)
-        mujoco.mj_forward(self.model, self.data)
+        for _ in range(START_DRAWS):  # a start with the robot touching the scene is drawn again
+            mujoco.mj_resetData(self.model, self.data)
+            noise = self.config.init_joint_noise
+            q0 = ready_qpos() + rng.uniform(-noise, noise, NUM_JOINTS)
+            limits = joint_limits()
+            q0 = np.clip(q0, limits[:, 0], limits[:, 1])
+            self.data.qpos[self._qpos_idx] = q0
+            self.data.ctrl[self._act_idx] = q0
+            self._initialize_episode(rng)
+            mujoco.mj_forward(self.model, self.data)
+            if not self.robot_touches_scene():
+                break
         mujoco.mj_step(self.model, self.data, self.config.settle_steps)
         self.data.time = 0.0
         self.success_streak = 0
@@ -284,6 +288,11 @@ class HopTaskEnv(gym.Env, abc.ABC):
         hits = pairs[np.isin(pairs, geoms).any(axis=1)]
         others = hits[~np.isin(hits, geoms)]
         return others[np.isin(others, self._robot_geoms)]
+
+    def robot_touches_scene(self) -> bool:
+        """Whether a robot geom touches a geom that is not the robot's (the object, the table...)."""
+        robot = np.isin(self._contact_pairs(), self._robot_geoms)
+        return bool(np.any(robot[:, 0] != robot[:, 1]))
 
     def geoms_touch(self, geoms_a: np.ndarray, geoms_b: np.ndarray) -> bool:
         pairs = self._contact_pairs()

@@ -15,16 +15,21 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from lerobot_hop.constants import CONTROL_DT
 from lerobot_hop.envs.base import HopTaskEnv
 from lerobot_hop.envs.grasp_drop import GraspDropEnv
 from lerobot_hop.envs.grasp_lift import GraspLiftEnv
 from lerobot_hop.envs.grasp_pour import GraspPourEnv
-from lerobot_hop.envs.ik import ArmIK
+from lerobot_hop.envs.ik import NUM_ARM, ArmIK
 from lerobot_hop.envs.lift_throw import LiftThrowEnv
 from lerobot_hop.envs.open_cabinet import OpenCabinetEnv
 from lerobot_hop.robot import ready_qpos
 
 # Hand postures (16 joints: ff, mf, rf, th x 4). Grasp postures oppose the thumb under the palm.
+# An arm command moves each joint at most the xArm's rated joint speed (180 deg/s) per control step:
+# tracking a turn near a singular wrist, the IK can swing two joints against each other by half a
+# radian in one step, which the arm could not follow nor a policy predict.
+MAX_JOINT_STEP = np.pi * CONTROL_DT
 HAND_OPEN = np.array([0.0, 0.3, 0.2, 0.2] * 3 + [1.396, 0.9, 0.3, 0.3])
 HAND_GRASP = np.array([0.0, 1.6, 1.0, 0.8] * 3 + [1.396, 0.9, 0.9, 1.0])
 # The grasp closed further (the servos squeeze harder against the object): a bottle tipped by its own
@@ -134,7 +139,10 @@ class ScriptedExpert(abc.ABC):
                 if self.replan_needed(env, self.index - 1):
                     self.rotation, self.segments = self.plan(env)
                     self.index = 0
-        self.command = self.ik.solve(seed, pose(self.palm_rotation, self.position), iterations=iterations)
+        solved = self.ik.solve(seed, pose(self.palm_rotation, self.position), iterations=iterations)
+        move = np.clip(solved[:NUM_ARM] - self.command[:NUM_ARM], -MAX_JOINT_STEP, MAX_JOINT_STEP)
+        solved[:NUM_ARM] = self.command[:NUM_ARM] + move
+        self.command = solved
         self.command[7:] = self.hand
         return self.command.astype(np.float32)
 
@@ -330,18 +338,19 @@ class GraspPourExpert(LiftThrowExpert):
         return rotation, cap - rotation @ cap_in_palm
 
     def plan(self, env: GraspPourEnv) -> tuple[np.ndarray, list[Segment]]:
-        rotation, segments, open_hand, closed_hand = self.grasp_segments(env)
+        rotation, segments, _, closed_hand = self.grasp_segments(env)
         above_grasp = segments[0].position
 
         def rise(env: GraspPourEnv) -> np.ndarray:
-            # straight up first: from a start the joint noise put low, the way over would sweep the
-            # fingers through the standing bottle
+            # straight up first, the hand as it is (turning or opening it beside the bottle can knock
+            # it over): from a start the joint noise put low, the way over would sweep the fingers
+            # through the standing bottle
             return np.array([*env.palm_position()[:2], max(above_grasp[2], env.palm_position()[2])])
 
         turn, settle = PourTarget(self), PourTarget(self)
         squeeze = self.squeeze_hand if np.array_equal(closed_hand, HAND_GRASP) else closed_hand
         return rotation, [
-            Segment(rise, open_hand, 15),
+            Segment(rise, env.joint_positions()[7:].copy(), 15, rotation=env.palm_rotation()),
             *segments,
             Segment(self.carry_target, squeeze, 30),
             Segment(turn.position, squeeze, self.turn_steps, rotation=turn.rotation, joint_space=True),

@@ -83,6 +83,16 @@ class ArmIK:
         turn = pin.log3(pose[:3, :3].T @ np.asarray(target[:3, :3], dtype=np.float64))
         return float(np.linalg.norm(np.concatenate([target[:3, 3] - pose[:3, 3], self.weights[3] * turn])))
 
+    def nearest_turn(self, solution: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """`solution` with each arm joint moved by whole turns (2 pi: the same pose) to the value nearest
+        q within its limits: the xArm's roll joints span two turns, and a solution a turn away would
+        spin the wrist around once on the way."""
+        solution = np.array(solution, dtype=np.float64)
+        arm, low, high = solution[:NUM_ARM], self.limits[:, 0], self.limits[:, 1]
+        nearest = arm - 2 * np.pi * np.round((arm - np.asarray(q, dtype=np.float64)[:NUM_ARM]) / (2 * np.pi))
+        solution[:NUM_ARM] = np.where((nearest >= low) & (nearest <= high), nearest, arm)
+        return solution
+
     def reach(self, q: np.ndarray, target: np.ndarray, iterations: int = 300) -> np.ndarray:
         """A far pose's solution, solved from q and from q with a wrist roll joint (5 or 7) turned by
         +-1 rad, the best kept (the nearest to q among equally good ones): descending from q alone can
@@ -95,6 +105,7 @@ class ArmIK:
                 start[joint] += turn
                 starts.append(start)
         solutions = [self.solve(start, target, iterations=iterations) for start in starts]
+        solutions = [self.nearest_turn(solution, q) for solution in solutions]
         return min(
             solutions,
             key=lambda s: (round(self.pose_error(s, target), 3), float(np.abs(s - q)[:NUM_ARM].sum())),

@@ -42,21 +42,8 @@ def test_expert_grasps_every_training_object():
         assert success_rate("hop_grasp_lift", range(1), objects=(obj.name,)) == 1.0, obj.name
 
 
-# below its bar: measured 44/50 (benchmarks/envs.py --env-type hop_grasp_pour); on some grasps the
-# tipped bottle slips out of the hand during the turn. Strict: reaching the bar fails this mark.
-BELOW_BAR = {"hop_grasp_pour"}
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "env_type",
-    [
-        pytest.param(name, marks=pytest.mark.xfail(strict=True, reason="expert below its bar"))
-        if name in BELOW_BAR
-        else name
-        for name in sorted(EXPERTS)
-    ],
-)
+@pytest.mark.parametrize("env_type", sorted(EXPERTS))
 def test_expert_success_rate(env_type):
     assert success_rate(env_type, range(1000, 1050)) >= SUCCESS_BARS[env_type]
 
@@ -69,6 +56,25 @@ def test_ready_pose_faces_the_palm_down():
     pose = ArmIK().pose(ready_qpos())
     assert pose[:3, 0] @ [0.0, 0.0, -1.0] > 0.999  # palm normal (palm-frame x) points down
     assert pose[2, 3] > 0.3
+
+
+def test_a_solution_a_turn_away_is_taken_at_the_nearest_turn():
+    """The roll joints span two turns: a pose's solution with one of them a whole turn (2 pi) away from
+    the arm's joints is the same pose, and taken the near way the wrist does not spin on the way."""
+    from lerobot_hop.envs.ik import NUM_ARM, ArmIK
+    from lerobot_hop.robot import ready_qpos
+
+    ik, q = ArmIK(), ready_qpos()
+    far = q.copy()
+    far[[0, 6]] += np.where(q[[0, 6]] > 0, -2 * np.pi, 2 * np.pi)  # base and wrist roll: a turn away
+    np.testing.assert_allclose(ik.pose(far), ik.pose(q), atol=1e-9)
+    near = ik.nearest_turn(far, q)
+    np.testing.assert_allclose(near[:NUM_ARM], q[:NUM_ARM], atol=1e-9)
+    at_limit, other = q.copy(), q.copy()
+    at_limit[6], other[6] = 6.0, 0.5  # the near way from 6.0 (0.5 + 2 pi) is past the 6.28 limit
+    assert ik.nearest_turn(other, at_limit)[6] == 0.5
+    solved = ik.reach(q, ik.pose(far))
+    assert np.abs(solved - q)[:NUM_ARM].max() < 0.05
 
 
 def test_expert_commands_move_smoothly():

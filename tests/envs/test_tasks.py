@@ -52,6 +52,18 @@ def test_seeded_resets_are_reproducible(env_type, make_env):
     assert not np.array_equal(other["pointcloud"], env_b.reset(seed=7)[0]["pointcloud"])
 
 
+@pytest.mark.parametrize("env_type", ["hop_grasp_drop", "hop_grasp_pour"])  # the paper's 0.3 rad noise
+def test_a_noisy_start_never_begins_touching_the_scene(env_type, make_env):
+    """The start's joint noise is drawn again while the robot touches the scene: a hand that starts
+    inside the standing bottle knocks it over before the episode begins."""
+    env = make_env(env_type)
+    for seed in range(40):
+        env.reset(seed=seed)
+        assert not env.robot_touches_scene(), seed
+        object_speed = np.linalg.norm(env.data.qvel[env._object_dof : env._object_dof + 6])
+        assert object_speed < 0.5, seed  # at rest, not kicked by the hand
+
+
 def test_point_cloud_moves_with_the_object(make_env):
     env = make_env("hop_grasp_lift")
     obs, _ = env.reset(seed=0)
