@@ -1,7 +1,7 @@
 """What one HOP experiment runs: the corpus, the two priors, the BC arms per task, the evaluation.
 
-A scale (`configs/<scale>.yaml`: demo, ci, cpu, paper) is one of these written down; the command
-line overrides any field (draccus), e.g. `--bc.steps=2000 --device=cuda`.
+A scale (`configs/<scale>.yaml`: demo, ci, ci_depth, table_pilot, cpu, paper) is one of these written
+down; the command line overrides any field (draccus), e.g. `--bc.steps=2000 --device=cuda`.
 """
 
 from __future__ import annotations
