@@ -32,8 +32,9 @@ from lerobot_hop.experiment.config import (
     TaskRuns,
     TrainingConfig,
 )
+from lerobot_hop.experiment.ledger import episodes, loss_curve
 from lerobot_hop.experiment.plan import build_plan, checkpoint
-from lerobot_hop.experiment.report import episode_successes, loss_curve, mcnemar, paired_tests, wilson
+from lerobot_hop.experiment.report import mcnemar, paired_tests, wilson
 from lerobot_hop.experiment.select import SelectConfig, select
 from lerobot_hop.experiment.units import Unit, claim, run_unit, run_units, start_unit
 from lerobot_hop.features import STATE
@@ -182,12 +183,15 @@ def test_every_checkpoint_is_validated_and_the_selected_one_tested(tmp_path):
             assert flag(unit.command, "policy.path") == str(run.select.workdir / "pretrained_model")
             assert flag(unit.command, "eval.n_episodes") == "50"
         assert flag(run.equal_budget.command, "policy.path") == str(checkpoint(run.train, 9000))
-    # every 50-demo grasp & lift nominal test comes before any 10-demo unit and any other condition
-    first = [r for r in runs if r.task == "hop_grasp_lift" and r.num_demos == 50]
-    last_nominal = max(order[r.evals["nominal"].workdir] for r in first)
-    later = [u for r in runs for c, u in r.evals.items() if c != "nominal"]
-    later += [r.train for r in runs if r.num_demos == 10]
-    assert last_nominal < min(order[u.workdir] for u in later)
+    # each run whole (train, validations, select, every test) before the next run trains, in config
+    # order: a session that trains a run also tests it, so its checkpoints are never needed again
+    trains = [order[r.train.workdir] for r in runs]
+    assert trains == sorted(trains)
+    for run, next_train in zip(runs, [*trains[1:], len(units)], strict=True):
+        positions = [order[u.workdir] for u in run.units]
+        assert positions == sorted(positions) and positions[-1] < next_train
+        members = {u.workdir for u in run.units}
+        assert members >= {u.workdir for u in (*run.evals.values(), run.equal_budget, run.select)}
 
 
 def test_pretrained_arms_finetune_their_own_prior(tmp_path):
@@ -497,7 +501,7 @@ def test_baseline_commands_train_and_evaluate_on_this_lerobot(tmp_path):
     for run in baselines:
         assert_inputs_normalised(checkpoint(run.train), demos.workdir)
         info = run.validations[first_checkpoint].workdir / "eval_info.json"
-        assert len(episode_successes(info)) == cfg.eval.validation_episodes
+        assert len(episodes(info)["successes"]) == cfg.eval.validation_episodes
 
 
 @pytest.mark.slow

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import shlex
 import sys
+from pathlib import Path
 
 import draccus
 
 from lerobot_hop.experiment.config import CONFIGS_DIR, ExperimentConfig
-from lerobot_hop.experiment.plan import build_plan
+from lerobot_hop.experiment.ledger import Ledger, commit
+from lerobot_hop.experiment.plan import build_plan, results_of
 from lerobot_hop.experiment.report import write_report
-from lerobot_hop.experiment.units import console, run_units
+from lerobot_hop.experiment.units import Outcome, console, run_units
 
 
 def parse(argv: list[str]) -> ExperimentConfig:
@@ -34,13 +36,22 @@ def parse(argv: list[str]) -> ExperimentConfig:
 def main(argv: list[str] | None = None) -> int:
     cfg = parse(sys.argv[1:] if argv is None else argv)
     units, runs = build_plan(cfg)
+    ledger = Ledger(cfg.ledger_dir, cfg.release_dir, cfg.output_dir, units, results_of(cfg, units, runs))
+    keep(cfg, ledger.sync(units), "results finished before they were recorded")
+    to_run, covered = ledger.plan(units)
     if cfg.dry_run:
-        for unit in units:
-            state = "done" if unit.done.exists() else "todo"
+        recorded = {u.workdir for u in covered}
+        for unit in [*to_run, *covered]:
+            state = "ledger" if unit.workdir in recorded else "done" if unit.done.exists() else "todo"
             print(f"[{state}] {unit.name}\n    {shlex.join(unit.command)}")
         return 0
-    outcomes = [] if cfg.report_only else run_units(units, cfg.jobs)
-    results = write_report(cfg, runs)
+
+    def record(outcome: Outcome) -> None:
+        if outcome.status == "ran" and (path := ledger.write(outcome.unit, outcome.seconds)) is not None:
+            keep(cfg, [path, *ledger.released(outcome.unit)], outcome.unit.name)
+
+    outcomes = [] if cfg.report_only else run_units(to_run, cfg.jobs, on_finish=record)
+    results = write_report(cfg, ledger, runs)
     failed = [o for o in outcomes if o.status in ("failed", "blocked")]
     console.rule("[bold]results")
     console.print((cfg.output_dir / "results.md").read_text())
@@ -48,9 +59,18 @@ def main(argv: list[str] | None = None) -> int:
     for outcome in failed:
         console.print(f"[red]{outcome.status}[/] {outcome.unit.name}: {outcome.detail}")
     if cfg.report_only:
-        todo = [unit for unit in units if not unit.done.exists()]
-        console.print(f"report only: {len(units) - len(todo)} of {len(units)} units done, {len(todo)} to run")
+        todo = [unit for unit in to_run if not unit.done.exists()]
+        console.print(
+            f"report only: {len(units) - len(to_run)} of {len(units)} units covered by the ledger "
+            f"({cfg.ledger_dir}), {len(todo)} to run"
+        )
     return 2 if failed else 0
+
+
+def keep(cfg: ExperimentConfig, paths: list[Path], what: str) -> None:
+    """Commit new ledger paths at once when the config asks (`commit_results`)."""
+    if paths and cfg.commit_results:
+        commit(paths, f"ledger ({cfg.scale}): {what}")
 
 
 if __name__ == "__main__":

@@ -165,11 +165,17 @@ class ExperimentConfig:
     scale: str = "demo"
     output_dir: Path | None = None  # default: outputs/experiment/<scale>
     publish_dir: Path | None = None  # also copy results.json/.md and the plots here (e.g. results/cpu)
+    # the results ledger (`ledger`): records of every finished result, and the released priors;
+    # default: inside output_dir (a scale whose results are published sets results/ledger, results/priors)
+    ledger_dir: Path | None = None
+    release_dir: Path | None = None
+    commit_results: bool = False  # git-commit each record (and release) as soon as it is written
     device: str = "cpu"  # training and evaluation device (cuda on a GPU machine)
     corpus: CorpusConfig = field(default_factory=CorpusConfig)
     pretrain: TrainingConfig = field(default_factory=TrainingConfig)
     bc: TrainingConfig = field(default_factory=TrainingConfig)  # the hop arms' finetuning
     baseline: TrainingConfig = field(default_factory=TrainingConfig)  # diffusion and ACT (BASELINE_ARMS)
+    act_training: TrainingConfig | None = None  # ACT's own budget (None: the baseline's)
     hop: HopNetworkConfig = field(default_factory=HopNetworkConfig)
     diffusion: DiffusionArmConfig = field(default_factory=DiffusionArmConfig)
     act: ActArmConfig = field(default_factory=ActArmConfig)
@@ -186,6 +192,8 @@ class ExperimentConfig:
             raise ValueError(f"jobs must be >= 1, got {self.jobs}")
         if self.output_dir is None:
             self.output_dir = Path("outputs/experiment") / self.scale
+        self.ledger_dir = self.ledger_dir or self.output_dir / "ledger"
+        self.release_dir = self.release_dir or self.output_dir / "releases"
         for runs in self.tasks:
             if runs.task not in TASK_CONDITIONS:
                 raise ValueError(f"unknown task {runs.task!r}; choose from {sorted(TASK_CONDITIONS)}")
@@ -206,6 +214,8 @@ class ExperimentConfig:
 
     def training(self, arm: str) -> TrainingConfig:
         """The budget an arm trains on."""
+        if arm == "act" and self.act_training is not None:
+            return self.act_training
         return self.baseline if arm in BASELINE_ARMS else self.bc
 
     @property

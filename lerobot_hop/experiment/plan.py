@@ -36,6 +36,7 @@ from lerobot_hop.experiment.config import (
     TrainingConfig,
     observation_of,
 )
+from lerobot_hop.experiment.ledger import Result
 from lerobot_hop.experiment.units import Unit
 from lerobot_hop.features import DEPTH_IMAGE, ENVIRONMENT_STATE, NUM_POINTS, STATE
 from lerobot_hop.robot.model import NUM_JOINTS
@@ -68,6 +69,13 @@ class Run:
     @property
     def observation(self) -> str:
         return observation_of(self.arm)
+
+    @property
+    def units(self) -> list[Unit]:
+        """In the order they run: train, validations, select, the tests."""
+        selection = [self.select] if self.select else []
+        tests = [*self.evals.values(), *([self.equal_budget] if self.equal_budget else [])]
+        return [self.train, *self.validations.values(), *selection, *tests]
 
 
 def checkpoint_in(train_dir: Path, step: int | None = None) -> Path:
@@ -360,10 +368,10 @@ def run_units_of(
 def build_plan(cfg: ExperimentConfig) -> tuple[list[Unit], list[Run]]:
     """All units in a runnable order (each unit's inputs before it), and the BC runs they make up.
 
-    Every run's nominal test comes first, in config order (so the cells listed first finish first);
-    a corpus, prior or demo set comes just before the first run that reads it (so a setting listed
-    last, e.g. depth, builds its inputs only then); the other conditions and the equal-budget tests
-    follow the whole grid."""
+    Runs come in config order, each whole (training, validations, selection, then every test), so a
+    run finishes inside the session that trained it and its checkpoints are never needed again; a
+    corpus, prior or demo set comes just before the first run that reads it (so a setting listed
+    last, e.g. depth, builds its inputs only then)."""
     corpora = {depth: corpus_unit(cfg, depth) for depth in (False, True)}
     priors = {prior: prior_unit(cfg, prior, corpora[prior == "hop_depth"]) for prior in cfg.priors}
     units: list[Unit] = []
@@ -376,7 +384,6 @@ def build_plan(cfg: ExperimentConfig) -> tuple[list[Unit], list[Run]]:
         units.append(unit)
         planned.add(unit.workdir)
 
-    later: list[Unit] = []
     runs: list[Run] = []
     for task_runs in cfg.tasks:
         for num_demos in task_runs.num_demos:
@@ -384,10 +391,38 @@ def build_plan(cfg: ExperimentConfig) -> tuple[list[Unit], list[Run]]:
                 for arm in task_runs.arms:
                     demos = demos_unit(cfg, task_runs.task, num_demos, seed, observation_of(arm))
                     run = run_units_of(cfg, task_runs, arm, num_demos, seed, demos, priors)
-                    for unit in [run.train, *run.validations.values(), *([run.select] if run.select else [])]:
+                    for unit in run.units:
                         add(unit)
-                    for condition, unit in run.evals.items():
-                        (add if condition == "nominal" else later.append)(unit)
-                    later += [run.equal_budget] if run.equal_budget else []
                     runs.append(run)
-    return units + later, runs
+    return units, runs
+
+
+def results_of(cfg: ExperimentConfig, units: list[Unit], runs: list[Run]) -> list[Result]:
+    """The units whose outcomes the ledger records: each prior's training, and each BC run's training,
+    validations, selection and tests."""
+    results = []
+    for unit in units:
+        if unit.workdir.parent == cfg.output_dir / "priors":
+            fields = {"steps": cfg.pretrain.steps, "batch_size": cfg.pretrain.batch_size,
+                      "log_freq": cfg.pretrain.log_freq}  # fmt: skip
+            cell = {"prior": unit.workdir.name}
+            results.append(Result(unit, "train", cell, "train", fields, checkpoint=checkpoint(unit)))
+    for run in runs:
+        cell = {"task": run.task, "arm": run.arm, "num_demos": run.num_demos, "seed": run.seed}
+        training = cfg.training(run.arm)
+        fields = {"steps": training.steps, "batch_size": training.batch_size, "log_freq": training.log_freq}
+        results.append(Result(run.train, "train", cell, "train", fields))
+        for step, unit in run.validations.items():
+            results.append(Result(unit, "validation", cell, f"val_{step:06d}", {"step": step}))
+        if run.select is not None:
+            selected = tested_checkpoint(run.select.workdir.parent)
+            results.append(Result(run.select, "selection", cell, "selection", {}, checkpoint=selected))
+        final = {} if run.select is not None else {"checkpoint_step": training.steps}
+        for condition, unit in run.evals.items():
+            fields = {"condition": condition, **final}
+            results.append(Result(unit, "test", cell, f"test_{condition}", fields, selection=run.select))
+        if run.equal_budget is not None:
+            step = cfg.eval.equal_budget_step
+            fields = {"condition": "nominal", "checkpoint_step": step, "equal_budget": True}
+            results.append(Result(run.equal_budget, "test", cell, f"test_step{step}", fields))
+    return results

@@ -1,11 +1,11 @@
-"""Results of an experiment, read back from the units' own outputs (never from memory of the run):
-`results.json` (one entry per evaluated run), `results.md` (mean ± std over seeds) and plots.
+"""Results of an experiment, read from the ledger's records alone (never from memory of the run, nor
+from `outputs/`): `results.json` (one entry per evaluated run), `results.md` (mean ± std over seeds)
+and plots.
 """
 
 from __future__ import annotations
 
 import json
-import re
 import shutil
 from collections import defaultdict
 from pathlib import Path
@@ -21,43 +21,12 @@ from lerobot_hop.experiment.config import (
     ExperimentConfig,
     observation_of,
 )
+from lerobot_hop.experiment.ledger import Ledger
 from lerobot_hop.experiment.plan import Run
 from lerobot_hop.experiment.select import best
 from lerobot_hop.experiment.units import Unit
 
 _SELECTION_RULE = (best.__doc__ or "").rstrip(".").lower()
-
-# lerobot-train logs "step:100 smpl:6K ep:29 epch:0.58 loss:0.279 ..." every log_freq steps; it
-# prints steps >= 1000 rounded ("1K"), so a line's step is counted instead, from the run's start or
-# from the checkpoint a resumed run starts at ("Checkpoint policy after step N" when it is saved).
-LOSS = re.compile(r"\bstep:\S+ .*?\bloss:([0-9.eE+-]+)")
-CHECKPOINT = re.compile(r"Checkpoint policy after step (\d+)")
-
-
-def loss_curve(log: Path, log_freq: int) -> list[tuple[int, float]]:
-    """(step, training loss) pairs from a lerobot-train log. A resumed run (the unit runner appends
-    its `$ command` line to the log) goes on from the last checkpoint, and its losses replace those
-    the interrupted run logged past that checkpoint."""
-    if not log.exists():
-        return []
-    curve: dict[int, float] = {}
-    step = checkpointed = commands = 0
-    for line in log.read_text(errors="replace").replace("\r", "\n").splitlines():
-        if line.startswith("$ "):
-            commands += 1
-            step = checkpointed if commands > 1 else 0
-        elif match := CHECKPOINT.search(line):
-            checkpointed = int(match.group(1))
-        for match in LOSS.finditer(line):
-            step += log_freq
-            curve[step] = float(match.group(1))
-    return sorted(curve.items())
-
-
-def episode_successes(info_path: Path) -> list[bool]:
-    """Per-episode success, in episode (seed) order, from lerobot-eval's eval_info.json."""
-    info = json.loads(info_path.read_text())
-    return [bool(s) for task in info["per_task"] for s in task["metrics"]["successes"]]
 
 
 def wilson(successes: int, episodes: int) -> tuple[float, float]:
@@ -71,69 +40,47 @@ def mcnemar(wins: int, losses: int) -> float:
     return float(binomtest(wins, wins + losses, 0.5).pvalue) if wins + losses else 1.0
 
 
-def _unit_seconds(unit: Unit) -> float | None:
-    return json.loads(unit.done.read_text())["seconds"] if unit.done.exists() else None
-
-
-def _selected_step(cfg: ExperimentConfig, run: Run) -> int:
-    if run.select is None:
-        return cfg.training(run.arm).steps
-    return json.loads((run.select.workdir / "selection.json").read_text())["selected_step"]
-
-
-def _test_entry(cfg: ExperimentConfig, run: Run, condition: str, unit: Unit, step: int) -> dict | None:
-    info_path = unit.workdir / "eval_info.json"
-    if not unit.done.exists() or not info_path.exists():
+def _test_entry(ledger: Ledger, run: Run, unit: Unit) -> dict | None:
+    test = ledger.record(unit)
+    if test is None:
         return None
-    overall = json.loads(info_path.read_text())["overall"]
-    successes = episode_successes(info_path)
-    training = cfg.training(run.arm)
-    curve = loss_curve(run.train.log, training.log_freq)
+    train = ledger.record(run.train) or {}
     return {
         "task": run.task,
         "arm": run.arm,
         "observation": run.observation,  # of the object: "pointcloud" or "depth" image
         "num_demos": run.num_demos,
         "seed": run.seed,
-        "condition": condition,
-        "success_rate": overall["pc_success"] / 100,
-        "n_episodes": overall["n_episodes"],
-        "ci95": wilson(sum(successes), len(successes)),
-        "successes": successes,
-        "avg_max_reward": overall["avg_max_reward"],
-        "avg_sum_reward": overall["avg_sum_reward"],
-        "checkpoint_step": step,
-        "train_steps": training.steps,
-        "train_seconds": _unit_seconds(run.train),
-        "final_train_loss": curve[-1][1] if curve else None,
-        "eval_seed_start": cfg.eval.seed,
-        "checkpoint": next(a.split("=", 1)[1] for a in unit.command if a.startswith("--policy.path=")),
+        "condition": test["condition"],
+        "success_rate": test["success_rate"],
+        "n_episodes": test["n_episodes"],
+        "ci95": wilson(sum(test["successes"]), len(test["successes"])),
+        "successes": test["successes"],
+        "avg_max_reward": test["avg_max_reward"],
+        "avg_sum_reward": test["avg_sum_reward"],
+        "checkpoint_step": test["checkpoint_step"],
+        "train_steps": train.get("steps"),
+        "train_seconds": train.get("seconds"),
+        "final_train_loss": train.get("final_loss"),
+        "device": test["device"],
+        "fingerprint": test["fingerprint"],
     }
 
 
-def collect(cfg: ExperimentConfig, runs: list[Run]) -> dict[str, list[dict]]:
-    """The finished evaluations: "runs" (the tested checkpoint, per condition), "equal_budget" (the
-    checkpoint at eval.equal_budget_step) and "validation" (every checkpoint, validation seeds)."""
+def collect(ledger: Ledger, runs: list[Run]) -> dict[str, list[dict]]:
+    """The recorded evaluations of the plan's runs: "runs" (the tested checkpoint, per condition),
+    "equal_budget" (the checkpoint at eval.equal_budget_step) and "validation" (every checkpoint,
+    validation seeds)."""
     tested, equal, validation = [], [], []
     for run in runs:
-        if run.select is None or run.select.done.exists():
-            step = _selected_step(cfg, run)
-            tested += [_test_entry(cfg, run, c, unit, step) for c, unit in run.evals.items()]
+        tested += [_test_entry(ledger, run, unit) for unit in run.evals.values()]
         if run.equal_budget is not None:
-            equal.append(_test_entry(cfg, run, "nominal", run.equal_budget, cfg.eval.equal_budget_step))
+            equal.append(_test_entry(ledger, run, run.equal_budget))
+        cell = {"task": run.task, "arm": run.arm, "num_demos": run.num_demos, "seed": run.seed}
         for step, unit in run.validations.items():
-            info_path = unit.workdir / "eval_info.json"
-            if unit.done.exists() and info_path.exists():
-                overall = json.loads(info_path.read_text())["overall"]
-                cell = {"task": run.task, "arm": run.arm, "num_demos": run.num_demos, "seed": run.seed}
-                validation.append(
-                    {
-                        **cell,
-                        "step": step,
-                        "success_rate": overall["pc_success"] / 100,
-                        "n_episodes": overall["n_episodes"],
-                    }
-                )
+            if (record := ledger.record(unit)) is not None:
+                scores = {k: record[k] for k in ("success_rate", "n_episodes", "avg_max_reward")}
+                validation.append({**cell, "step": step, **scores})
     return {
         "runs": [e for e in tested if e],
         "equal_budget": [e for e in equal if e],
@@ -369,7 +316,7 @@ def _figure(cells: list, draw, out: Path, width: float = 5) -> Path:
     return out
 
 
-def plot(cfg: ExperimentConfig, results: dict, runs: list[Run], out: Path) -> list[Path]:
+def plot(ledger: Ledger, results: dict, runs: list[Run], out: Path) -> list[Path]:
     """success_vs_steps.png (validation curves), success_vs_demos.png and conditions.png (per task)
     and loss_curves.png, from what exists so far."""
     import matplotlib
@@ -388,7 +335,7 @@ def plot(cfg: ExperimentConfig, results: dict, runs: list[Run], out: Path) -> li
         if tasks:
             written.append(_figure([(summary, task) for task in tasks], draw, out / f"{name}.png"))
 
-    curves = [(run, loss_curve(run.train.log, cfg.training(run.arm).log_freq)) for run in runs]
+    curves = [(run, (ledger.record(run.train) or {}).get("loss_curve")) for run in runs]
     curves = [(run, curve) for run, curve in curves if curve]
     if curves:
         fig, ax = plt.subplots(figsize=(6, 4))
@@ -417,10 +364,11 @@ def plot(cfg: ExperimentConfig, results: dict, runs: list[Run], out: Path) -> li
     return written
 
 
-def write_report(cfg: ExperimentConfig, runs: list[Run]) -> dict:
+def write_report(cfg: ExperimentConfig, ledger: Ledger, runs: list[Run]) -> dict:
+    """results.json, results.md and the plots, from the ledger's records alone."""
     out = cfg.output_dir
     out.mkdir(parents=True, exist_ok=True)
-    results: dict = {"scale": cfg.scale, **collect(cfg, runs)}
+    results: dict = {"scale": cfg.scale, **collect(ledger, runs)}
     results["paired"] = paired_tests(results["runs"])
     results["summary"] = [
         {"task": task, "arm": arm, "observation": observation_of(arm), "num_demos": n, "condition": c, **v}
@@ -428,7 +376,7 @@ def write_report(cfg: ExperimentConfig, runs: list[Run]) -> dict:
     ]
     (out / "results.json").write_text(json.dumps(results, indent=2))
     (out / "results.md").write_text(markdown(cfg, results))
-    written = [out / "results.json", out / "results.md", *plot(cfg, results, runs, out)]
+    written = [out / "results.json", out / "results.md", *plot(ledger, results, runs, out)]
     if cfg.publish_dir is not None:
         cfg.publish_dir.mkdir(parents=True, exist_ok=True)
         for path in written:

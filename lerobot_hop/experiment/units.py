@@ -16,6 +16,7 @@ import shlex
 import shutil
 import subprocess
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
@@ -144,13 +145,16 @@ def run_unit(unit: Unit) -> Outcome:
     return finish_unit(started)
 
 
-def run_units(units: list[Unit], jobs: int = 1) -> list[Outcome]:
+def run_units(
+    units: list[Unit], jobs: int = 1, on_finish: Callable[[Outcome], None] | None = None
+) -> list[Outcome]:
     """Run every unit, up to `jobs` at once, each as soon as its inputs are done; in plan order else.
 
     With jobs > 1 each unit's torch gets cores // jobs threads (OMP_NUM_THREADS, unless set): on a
     small CPU, two processes each using every core slow each other down many times over. A unit
     another process is running (a part of the same grid started separately) is waited for, not
-    cleared, and taken over if that process dies. Returns what happened to each unit, in order.
+    cleared, and taken over if that process dies. `on_finish` sees each unit that ran here as soon
+    as it ends (the ledger records it). Returns what happened to each unit, in order.
     """
     env = {}
     if jobs > 1 and "OMP_NUM_THREADS" not in os.environ:
@@ -171,7 +175,10 @@ def run_units(units: list[Unit], jobs: int = 1) -> list[Outcome]:
         while pending or running:
             for job in [job for job in running if job.process.poll() is not None]:
                 running.remove(job)
-                settle(finish_unit(job))
+                outcome = finish_unit(job)
+                if on_finish is not None:
+                    on_finish(outcome)
+                settle(outcome)
             unresolved = {unit.workdir for unit in pending} | {job.unit.workdir for job in running}
             for unit in list(pending):
                 inputs_to_come = any(n.workdir in unresolved and not n.done.exists() for n in unit.needs)

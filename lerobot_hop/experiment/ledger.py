@@ -1,0 +1,414 @@
+"""The results ledger: every finished result of a grid as a small record committed under `results/`,
+so results outlive the machine that made them (`outputs/` is only a cache).
+
+    <ledger_dir>/<task>/<arm>/n<N>_s<seed>/<label>.<fingerprint>.json    label: train, val_001000,
+                                                                          selection, test_<condition>,
+                                                                          test_step<S>
+    <ledger_dir>/<task>/<arm>/n<N>_s<seed>/checkpoint.<fingerprint>/     the selected checkpoint
+    <ledger_dir>/priors/<prior>/train.<fingerprint>.json                 a prior's training
+    <release_dir>/<prior>/                                               the prior's weights + model card
+
+A unit's fingerprint hashes its command (paths inside the output dir written relative to it, the
+interpreter by name, the device left out: records say which device made them) and the fingerprints
+of the units it reads, so a change anywhere upstream gives every result below it a new fingerprint,
+and a record is only ever read for the exact configuration that made it. The planner treats a result
+whose record exists as done on any machine (`Ledger.plan`), the report reads records only, and a
+checkpoint the ledger holds (a released prior, a selected BC checkpoint) replaces the unit that
+would have trained it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+import platform
+import re
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from lerobot_hop.experiment.units import Unit, console
+
+SCHEMA = "lerobot-hop/ledger/1"
+DEVICE_FLAG = "--policy.device="
+POLICY_PATH_FLAG = "--policy.path="
+
+
+def canonical_command(command: list[str], output_dir: Path) -> list[str]:
+    """The command as the fingerprint sees it: the same on every machine and output dir."""
+    bin_dir = str(Path(sys.executable).parent)
+    out = []
+    for arg in command:
+        if arg.startswith(DEVICE_FLAG):
+            continue
+        if arg == sys.executable or arg.startswith(bin_dir + os.sep):
+            arg = Path(arg).name
+        out.append(arg.replace(str(output_dir), "<out>"))
+    return out
+
+
+def fingerprints(units: list[Unit], output_dir: Path) -> dict[Path, str]:
+    """Each unit's fingerprint (by its workdir): its canonical command and its inputs' fingerprints."""
+    memo: dict[Path, str] = {}
+
+    def of(unit: Unit) -> str:
+        if unit.workdir not in memo:
+            payload = {
+                "command": canonical_command(unit.command, output_dir),
+                "needs": sorted(map(of, unit.needs)),
+            }
+            memo[unit.workdir] = hashlib.sha256(json.dumps(payload).encode()).hexdigest()[:16]
+        return memo[unit.workdir]
+
+    for unit in units:
+        of(unit)
+    return memo
+
+
+@dataclass(frozen=True)
+class Result:
+    """A unit whose outcome the ledger keeps."""
+
+    unit: Unit
+    kind: str  # "train" (a prior or a BC run), "validation", "selection" or "test"
+    cell: dict  # what it belongs to: {task, arm, num_demos, seed} or {prior}
+    label: str  # file name stem: train, val_001000, selection, test_nominal, test_step9000
+    fields: dict  # what the record adds about it (step, condition)
+    checkpoint: Path | None = None  # the checkpoint this unit makes that the ledger keeps
+    selection: Unit | None = None  # a test's: the selection that chose its checkpoint
+
+
+# lerobot-train logs "step:100 smpl:6K ep:29 epch:0.58 loss:0.279 ..." every log_freq steps; it
+# prints steps >= 1000 rounded ("1K"), so a line's step is counted instead, from the run's start or
+# from the checkpoint a resumed run starts at ("Checkpoint policy after step N" when it is saved).
+LOSS = re.compile(r"\bstep:\S+ .*?\bloss:([0-9.eE+-]+)")
+CHECKPOINT = re.compile(r"Checkpoint policy after step (\d+)")
+
+
+def loss_curve(log: Path, log_freq: int) -> list[tuple[int, float]]:
+    """(step, training loss) pairs from a lerobot-train log. A resumed run (the unit runner appends
+    its `$ command` line to the log) goes on from the last checkpoint, and its losses replace those
+    the interrupted run logged past that checkpoint."""
+    if not log.exists():
+        return []
+    curve: dict[int, float] = {}
+    step = checkpointed = commands = 0
+    for line in log.read_text(errors="replace").replace("\r", "\n").splitlines():
+        if line.startswith("$ "):
+            commands += 1
+            step = checkpointed if commands > 1 else 0
+        elif match := CHECKPOINT.search(line):
+            checkpointed = int(match.group(1))
+        for match in LOSS.finditer(line):
+            step += log_freq
+            curve[step] = float(match.group(1))
+    return sorted(curve.items())
+
+
+def episodes(info_path: Path) -> dict:
+    """Per-episode outcomes, in episode (seed) order, from lerobot-eval's eval_info.json."""
+    info = json.loads(info_path.read_text())
+    metrics = [task["metrics"] for task in info["per_task"]]
+    overall = info["overall"]
+    return {
+        "successes": [bool(s) for m in metrics for s in m["successes"]],
+        "max_rewards": [float(r) for m in metrics for r in m["max_rewards"]],
+        "sum_rewards": [float(r) for m in metrics for r in m["sum_rewards"]],
+        "success_rate": overall["pc_success"] / 100,
+        "n_episodes": overall["n_episodes"],
+        "avg_max_reward": overall["avg_max_reward"],
+        "avg_sum_reward": overall["avg_sum_reward"],
+    }
+
+
+def environment() -> dict:
+    """Where a record was made: versions, commit, CPU, threads."""
+    import lerobot
+    import mujoco
+    import torch
+
+    def git(*args: str) -> str:
+        try:
+            return subprocess.run(["git", *args], capture_output=True, text=True, timeout=10).stdout.strip()
+        except (OSError, subprocess.SubprocessError):
+            return ""
+
+    cpu = platform.processor()
+    with contextlib.suppress(OSError, StopIteration):
+        cpu = next(
+            line.split(":", 1)[1].strip()
+            for line in Path("/proc/cpuinfo").read_text().splitlines()
+            if line.startswith("model name")
+        )
+    return {
+        "python": platform.python_version(),
+        "lerobot": lerobot.__version__,
+        "torch": torch.__version__,
+        "mujoco": mujoco.__version__,
+        "commit": git("rev-parse", "HEAD"),
+        "dirty": bool(git("status", "--porcelain", "--untracked-files=no", "--", "lerobot_hop")),
+        "cpu": cpu,
+        "cpu_count": os.cpu_count(),
+        "threads": os.environ.get("OMP_NUM_THREADS"),
+        "platform": platform.platform(),
+    }
+
+
+class Ledger:
+    """The records of one plan's results, read and written by fingerprint."""
+
+    def __init__(
+        self, root: Path, release_dir: Path, output_dir: Path, units: list[Unit], results: list[Result]
+    ):
+        self.root, self.release_dir, self.output_dir = root, release_dir, output_dir
+        self.fingerprint = fingerprints(units, output_dir)
+        self.results = {r.unit.workdir: r for r in results}
+
+    def path(self, result: Result) -> Path:
+        cell = result.cell
+        folder = (
+            self.root / "priors" / cell["prior"]
+            if "prior" in cell
+            else self.root / cell["task"] / cell["arm"] / f"n{cell['num_demos']}_s{cell['seed']}"
+        )
+        return folder / f"{result.label}.{self.fingerprint[result.unit.workdir]}.json"
+
+    def kept_checkpoint(self, result: Result) -> Path:
+        """Where the ledger keeps a result's checkpoint: a prior's release folder, else beside its record."""
+        if "prior" in result.cell:
+            return self.release_dir / result.cell["prior"]
+        return self.path(result).parent / f"checkpoint.{self.fingerprint[result.unit.workdir]}"
+
+    def record(self, unit: Unit) -> dict | None:
+        result = self.results.get(unit.workdir)
+        if result is None:
+            return None
+        path = self.path(result)
+        return json.loads(path.read_text()) if path.exists() else None
+
+    def has(self, unit: Unit) -> bool:
+        result = self.results.get(unit.workdir)
+        return result is not None and self.path(result).exists()
+
+    def _checkpoint_ready(self, result: Result) -> bool:
+        kept = self.kept_checkpoint(result)
+        if not (kept / "config.json").exists():
+            return False
+        stamp = kept / "ledger.json"
+        return (
+            not stamp.exists()
+            or json.loads(stamp.read_text())["fingerprint"] == self.fingerprint[result.unit.workdir]
+        )
+
+    def write(self, unit: Unit, seconds: float | None) -> Path | None:
+        """Record a finished unit and keep its checkpoint; returns the record's path."""
+        result = self.results.get(unit.workdir)
+        if result is None:
+            return None
+        record = {
+            "schema": SCHEMA,
+            "kind": result.kind,
+            "fingerprint": self.fingerprint[unit.workdir],
+            "name": unit.name,
+            **result.cell,
+            **result.fields,
+            **self.describe(result),
+            "seconds": seconds,
+            "command": unit.command,
+            "canonical_command": canonical_command(unit.command, self.output_dir),
+            "device": next((a.split("=", 1)[1] for a in unit.command if a.startswith(DEVICE_FLAG)), None),
+            "recorded_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            "environment": environment(),
+        }
+        path = self.path(result)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if result.checkpoint is not None and result.checkpoint.exists():
+            self.keep_checkpoint(result)
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(record, indent=1))
+        tmp.replace(path)  # atomic: a killed process never leaves half a record
+        return path
+
+    def released(self, unit: Unit) -> list[Path]:
+        """The checkpoint folder the ledger keeps for `unit` (a prior's release gets its model card)."""
+        result = self.results.get(unit.workdir)
+        if result is None or result.checkpoint is None or not self._checkpoint_ready(result):
+            return []
+        kept = self.kept_checkpoint(result)
+        if "prior" in result.cell and (record := self.record(unit)) is not None:
+            summaries = [n.workdir / "summary.json" for n in unit.needs]
+            summary = next((json.loads(p.read_text()) for p in summaries if p.exists()), None)
+            (kept / "README.md").write_text(model_card(kept, record, summary))
+        return [kept]
+
+    def keep_checkpoint(self, result: Result) -> Path:
+        """Copy the weights, config and processors of `result.checkpoint` (no optimizer state)."""
+        kept = self.kept_checkpoint(result)
+        partial = kept.with_name(kept.name + ".partial")
+        shutil.rmtree(partial, ignore_errors=True)
+        shutil.copytree(result.checkpoint.resolve(), partial)
+        (partial / "ledger.json").write_text(
+            json.dumps({"fingerprint": self.fingerprint[result.unit.workdir], "unit": result.unit.name})
+        )
+        if kept.exists():
+            for stale in [p for p in kept.iterdir() if p.name not in {"README.md"}]:
+                shutil.rmtree(stale) if stale.is_dir() else stale.unlink()
+            for item in partial.iterdir():
+                item.replace(kept / item.name)
+            partial.rmdir()
+        else:
+            partial.replace(kept)
+        return kept
+
+    def describe(self, result: Result) -> dict:
+        """What a finished unit's own outputs say, for its record."""
+        out = result.unit.workdir
+        if result.kind == "train":
+            curve = loss_curve(result.unit.log, result.fields["log_freq"])
+            return {"loss_curve": curve, "final_loss": curve[-1][1] if curve else None}
+        if result.kind == "selection":
+            return json.loads((out / "selection.json").read_text())
+        outcome = episodes(out / "eval_info.json")
+        if result.kind == "test" and result.selection is not None:
+            selection = self.record(result.selection) or json.loads(
+                (result.selection.workdir / "selection.json").read_text()
+            )
+            outcome["checkpoint_step"] = selection["selected_step"]
+            outcome["validation_scores"] = selection["scores"]
+        return outcome
+
+    def plan(self, units: list[Unit]) -> tuple[list[Unit], list[Unit]]:
+        """(the units still to run, the units the ledger covers). A result with a record is done; a
+        unit that only feeds recorded results is not needed; a checkpoint the ledger keeps replaces
+        the unit that trains it wherever that unit's own output is gone."""
+        rewired = {u.workdir: self._rewired(u) for u in units}
+        wanted = [u for u in units if u.workdir in self.results and not self.has(u)]
+        needed: set[Path] = set()
+
+        def need(unit: Unit) -> None:
+            if unit.workdir not in needed:
+                needed.add(unit.workdir)
+                for n in rewired[unit.workdir].needs:
+                    need(n)
+
+        for unit in wanted:
+            need(unit)
+        to_run = [rewired[u.workdir] for u in units if u.workdir in needed]
+        covered = [u for u in units if u.workdir not in needed]
+        return to_run, covered
+
+    def _rewired(self, unit: Unit) -> Unit:
+        """`unit` reading the ledger's copy of a checkpoint whose producer's output is gone."""
+        command, needs = list(unit.command), []
+        for need in unit.needs:
+            result = self.results.get(need.workdir)
+            if (
+                result is not None
+                and result.checkpoint is not None
+                and not result.checkpoint.exists()
+                and self.has(need)
+                and self._checkpoint_ready(result)
+            ):
+                local, kept = str(result.checkpoint), str(self.kept_checkpoint(result))
+                command = [POLICY_PATH_FLAG + kept if a == POLICY_PATH_FLAG + local else a for a in command]
+            else:
+                needs.append(need)
+        if command == unit.command:
+            return unit
+        return replace(unit, command=command, needs=tuple(needs))
+
+    def sync(self, units: list[Unit]) -> list[Path]:
+        """Record every result finished here (`unit_done.json`, same command) that has no record yet."""
+        written = []
+        for unit in units:
+            if unit.workdir in self.results and unit.done.exists() and not self.has(unit):
+                done = json.loads(unit.done.read_text())
+                if done.get("command") != unit.command:
+                    console.print(f"[yellow]not recorded: {unit.name} ran another command[/]")
+                    continue
+                written.append(self.write(unit, done.get("seconds")))
+        return [p for p in written if p]
+
+
+def commit(paths: list[Path], message: str, attempts: int = 5) -> bool:
+    """`git add` + `git commit` of `paths` only (other staged work is left alone); retried while
+    another git process holds the index."""
+    if not paths:
+        return False
+    for attempt in range(attempts):
+        added = subprocess.run(["git", "add", "--", *map(str, paths)], capture_output=True, text=True)
+        if added.returncode == 0:
+            done = subprocess.run(
+                ["git", "commit", "-q", "-m", message, "--", *map(str, paths)], capture_output=True, text=True
+            )
+            if done.returncode == 0:
+                return True
+            if "nothing to commit" in done.stdout + done.stderr:
+                return False
+        time.sleep(2 + 3 * attempt)
+    console.print(f"[red]could not commit {len(paths)} ledger paths; they stay on disk[/]")
+    return False
+
+
+def model_card(folder: Path, record: dict, corpus: dict | None) -> str:
+    """A released prior's README: what it was trained on and how, and how to finetune it."""
+    config = json.loads((folder / "config.json").read_text())
+    size = sum(p.stat().st_size for p in folder.rglob("*") if p.is_file())
+    env = record["environment"]
+    loss = "unknown" if record.get("final_loss") is None else f"{record['final_loss']:.4f}"
+    options = (
+        "`mask_object_observation=true` (the hand-only ablation: the object observation is masked)"
+        if config.get("mask_object_observation")
+        else f"object observation: {config.get('object_observation', 'pointcloud')}"
+    )
+    lines = [
+        f"# HOP prior `{record['prior']}` (lerobot-hop)",
+        "",
+        "A `hop` policy (LeRobot policy type, plugin `lerobot_policy_hop`) pretrained on next-action "
+        "prediction over robot trajectories retargeted from synthetic human hand-object clips "
+        "(`hop-retarget`, xArm7 + Allegro in MuJoCo). Released once so that every BC run of the grid, "
+        "on any machine, finetunes the same weights.",
+        "",
+        "## Finetune it",
+        "",
+        "```bash",
+        f"lerobot-train --policy.path={folder.as_posix()} \\",
+        "    --dataset.repo_id=local/DEMOS --dataset.root=DEMOS_DIR \\",
+        "    --policy.push_to_hub=false --steps=6000 --batch_size=64 --output_dir=outputs/my_finetune",
+        "```",
+        "",
+        "## Network",
+        "",
+        f"- {config['dim_model']} wide, {config['n_layers']} layers, {config['n_heads']} heads, "
+        f"PointNet {config.get('pointnet_hidden_dims')}, {config['n_obs_steps']}-step context; {options}",
+        f"- files: {size / 1e6:.2f} MB (`model.safetensors`, `config.json`, the processors' stats)",
+        "",
+        "## Training",
+        "",
+        f"- {record['steps']} steps at batch {record['batch_size']}, final training loss {loss}",
+        f"- {record['seconds'] or 0:.0f} s on {env['cpu']} ({env['threads'] or 'all'} threads), "
+        f"LeRobot {env['lerobot']}, torch {env['torch']}, commit {env['commit'][:10]}",
+        f"- fingerprint `{record['fingerprint']}` (its command and its corpus's, see the ledger record "
+        f"`results/ledger/priors/{record['prior']}/train.{record['fingerprint']}.json`)",
+        "",
+        "```",
+        " ".join(record["canonical_command"]),
+        "```",
+    ]
+    if corpus:
+        error = corpus.get("kept_tracking_error_m", {})
+        lines += [
+            "",
+            "## Corpus",
+            "",
+            f"- {corpus['clips']} synthetic clips, {corpus['attempts']} retargeting attempts, "
+            f"{corpus['kept']} kept ({corpus['keep_rate']:.0%}) as episodes",
+            f"- kept tracking error: median {error.get('median') or 0:.4f} m, "
+            f"p95 {error.get('p95') or 0:.4f} m",
+        ]
+    return "\n".join(lines) + "\n"

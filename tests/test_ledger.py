@@ -1,0 +1,161 @@
+"""The results ledger: fingerprints, records that make a plan skip work on any machine, checkpoints
+kept in the ledger replacing the units that trained them."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+from pathlib import Path
+
+from lerobot_hop.experiment.__main__ import parse
+from lerobot_hop.experiment.ledger import Ledger, Result, canonical_command, fingerprints
+from lerobot_hop.experiment.plan import build_plan, results_of
+from lerobot_hop.experiment.units import Unit, run_units
+
+# a "training" that writes a checkpoint folder, and an "evaluation" that reads one and writes a score
+TRAIN = (
+    "import json, pathlib, sys; out = pathlib.Path(sys.argv[1]); model = out / 'model';"
+    " model.mkdir(parents=True); (model / 'config.json').write_text(json.dumps({'weights': sys.argv[2]}))"
+)
+EVAL = (
+    "import json, pathlib, sys; out = pathlib.Path(sys.argv[2]); out.mkdir();"
+    " model = pathlib.Path(sys.argv[1].split('=', 1)[1]);"
+    " (out / 'score.json').write_text((model / 'config.json').read_text())"
+)
+
+
+def fingerprint_map(cfg) -> dict[str, str]:
+    units, _ = build_plan(cfg)
+    by_workdir = fingerprints(units, cfg.output_dir)
+    return {u.name: by_workdir[u.workdir] for u in units}
+
+
+def test_fingerprints_ignore_the_machine_and_follow_every_upstream_change(tmp_path):
+    a = fingerprint_map(parse(["--scale=cpu", f"--output_dir={tmp_path / 'a'}"]))
+    b = fingerprint_map(parse(["--scale=cpu", f"--output_dir={tmp_path / 'b'}", "--device=cuda"]))
+    assert a == b  # another output dir, another device: the same results
+    longer = fingerprint_map(parse(["--scale=cpu", f"--output_dir={tmp_path / 'a'}", "--bc.steps=10000"]))
+    changed = {name for name in a if a[name] != longer.get(name)}
+    # the hop arms' training and everything downstream of it, and nothing else
+    assert "bc hop_grasp_lift hop_scratch n50 s0" in changed
+    assert "eval hop_grasp_lift hop_pretrained n50 s0 nominal" in changed
+    assert not any(name.startswith(("demos", "corpus", "pretrain")) for name in changed)
+    assert not any(" diffusion " in name or " act " in name for name in changed)
+    more_episodes = fingerprint_map(
+        parse(["--scale=cpu", f"--output_dir={tmp_path / 'a'}", "--eval.n_episodes=60"])
+    )
+    changed = {name for name in a if a[name] != more_episodes.get(name)}
+    assert changed and all(name.startswith("eval ") for name in changed)
+
+
+def test_the_command_is_fingerprinted_without_paths_or_interpreter(tmp_path):
+    command = [
+        sys.executable,
+        "-m",
+        "x",
+        f"--output_dir={tmp_path}/runs/a",
+        "--policy.device=cuda",
+        "--steps=3",
+    ]
+    expected = [Path(sys.executable).name, "-m", "x", "--output_dir=<out>/runs/a", "--steps=3"]
+    assert canonical_command(command, tmp_path) == expected
+
+
+def chain(out: Path) -> tuple[Unit, Unit, list[Result]]:
+    train = Unit("train", [sys.executable, "-c", TRAIN, str(out / "train"), "w1"], out / "train")
+    model = out / "train" / "model"
+    command = [sys.executable, "-c", EVAL, f"--policy.path={model}", str(out / "test")]
+    test = Unit("test", command, out / "test", needs=(train,))
+    cell = {"task": "t", "arm": "a", "num_demos": 1, "seed": 0}
+    results = [
+        Result(train, "selection", cell, "selection", {}, checkpoint=model),
+        Result(test, "test", cell, "test_nominal", {}),
+    ]
+    return train, test, results
+
+
+class Recorded(Ledger):
+    """A ledger whose records hold the test's score instead of lerobot-eval's outcome."""
+
+    def describe(self, result: Result) -> dict:
+        if result.kind == "test":
+            return {"score": json.loads((result.unit.workdir / "score.json").read_text())}
+        return {}
+
+
+def record(ledger: Ledger, outcome) -> None:
+    assert outcome.status == "ran", outcome.detail
+    ledger.write(outcome.unit, outcome.seconds)
+
+
+def run_with(ledger: Ledger, units: list[Unit]) -> list[str]:
+    to_run, _ = ledger.plan(units)
+    ran = []
+    for outcome in run_units(to_run, on_finish=lambda o: record(ledger, o)):
+        ran.append(outcome.unit.name)
+    return ran
+
+
+def test_a_fresh_machine_reruns_nothing_the_ledger_holds(tmp_path):
+    root = tmp_path / "ledger"
+    train, test, results = chain(tmp_path / "out1")
+    first = Recorded(root, tmp_path / "releases", tmp_path / "out1", [train, test], results)
+    assert run_with(first, [train, test]) == ["train", "test"]
+    record = first.record(test)
+    assert record["score"] == {"weights": "w1"} and record["environment"]["lerobot"]
+    # a new machine: another, empty output dir and the same committed ledger
+    train2, test2, results2 = chain(tmp_path / "out2")
+    second = Recorded(root, tmp_path / "releases", tmp_path / "out2", [train2, test2], results2)
+    assert run_with(second, [train2, test2]) == []
+    assert second.record(test2) == record
+    assert not (tmp_path / "out2").exists()
+
+
+def test_a_kept_checkpoint_replaces_the_unit_that_trained_it(tmp_path):
+    root = tmp_path / "ledger"
+    train, test, results = chain(tmp_path / "out1")
+    first = Recorded(root, tmp_path / "releases", tmp_path / "out1", [train, test], results)
+    run_units([train], on_finish=lambda o: record(first, o))  # trained, never tested
+    kept = first.kept_checkpoint(results[0])
+    assert json.loads((kept / "config.json").read_text()) == {"weights": "w1"}
+    shutil.rmtree(tmp_path / "out1")  # the machine is gone; the ledger stays
+    to_run, covered = first.plan([train, test])
+    assert [u.name for u in to_run] == ["test"] and [u.name for u in covered] == ["train"]
+    assert f"--policy.path={kept}" in to_run[0].command and to_run[0].needs == ()
+    assert run_with(first, [train, test]) == ["test"]
+    assert first.record(test)["score"] == {"weights": "w1"}  # the kept weights were the ones tested
+    # the fingerprint is the planned command's, not the rewired one's
+    assert first.record(test)["fingerprint"] == fingerprints([train, test], tmp_path / "out1")[test.workdir]
+
+
+def test_a_changed_configuration_never_reads_old_records(tmp_path):
+    root = tmp_path / "ledger"
+    train, test, results = chain(tmp_path / "out")
+    first = Recorded(root, tmp_path / "releases", tmp_path / "out", [train, test], results)
+    run_with(first, [train, test])
+    shutil.rmtree(tmp_path / "out")
+    changed = Unit("train", [*train.command[:-1], "w2"], train.workdir)
+    test2 = Unit(test.name, test.command, test.workdir, needs=(changed,))
+    cell = results[0].cell
+    results2 = [Result(changed, "selection", cell, "selection", {}, checkpoint=train.workdir / "model"),
+                Result(test2, "test", cell, "test_nominal", {})]  # fmt: skip
+    second = Recorded(root, tmp_path / "releases", tmp_path / "out", [changed, test2], results2)
+    assert second.record(test2) is None
+    assert run_with(second, [changed, test2]) == ["train", "test"]
+    assert second.record(test2)["score"] == {"weights": "w2"}
+    assert first.record(test)["score"] == {"weights": "w1"}  # the old record is still there, apart
+
+
+def test_every_result_of_the_grid_has_its_own_record(tmp_path):
+    cfg = parse(["--scale=cpu", f"--output_dir={tmp_path}"])
+    units, runs = build_plan(cfg)
+    results = results_of(cfg, units, runs)
+    ledger = Ledger(cfg.ledger_dir, cfg.release_dir, cfg.output_dir, units, results)
+    paths = [ledger.path(r) for r in results]
+    assert len(set(paths)) == len(paths)
+    kinds = {r.kind for r in results}
+    assert kinds == {"train", "validation", "selection", "test"}
+    priors = [r for r in results if "prior" in r.cell]
+    assert {r.cell["prior"] for r in priors} == set(cfg.priors)
+    assert all(ledger.kept_checkpoint(r) == cfg.release_dir / r.cell["prior"] for r in priors)
