@@ -507,11 +507,12 @@ def test_baseline_commands_train_and_evaluate_on_this_lerobot(tmp_path):
 @pytest.mark.slow
 def test_ci_scale_end_to_end_then_cached(tmp_path):
     """The real chain at toy size, by the selection protocol; every arm's inputs reach its network
-    normalised; a second invocation finds every unit done and reruns nothing."""
-    published = tmp_path / "published"
+    normalised; a second invocation finds every unit done and reruns nothing; on a fresh machine (an
+    empty output dir, the same ledger) nothing the ledger holds is rerun and the report is the same."""
+    published, ledger = tmp_path / "published", tmp_path / "ledger"
     command = [
         sys.executable, "-m", "lerobot_hop.experiment", "--scale=ci", f"--output_dir={tmp_path}",
-        f"--publish_dir={published}",
+        f"--publish_dir={published}", f"--ledger_dir={ledger}", f"--release_dir={tmp_path / 'releases'}",
     ]  # fmt: skip
     first = subprocess.run(command, capture_output=True, text=True, timeout=1500)
     assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
@@ -537,8 +538,21 @@ def test_ci_scale_end_to_end_then_cached(tmp_path):
                  "results.md"):  # fmt: skip
         assert (tmp_path / name).stat().st_size > 0
         assert (published / name).read_bytes() == (tmp_path / name).read_bytes()
+    for run in runs:  # only the filmed episodes leave a video
+        for unit in run.evals.values():
+            videos = sorted((unit.workdir / "videos").glob("*.mp4"))
+            assert len(videos) == cfg.eval.filmed_episodes and all(v.stat().st_size > 0 for v in videos)
+        assert not (run.validations[10].workdir / "videos").exists()
     units, _ = build_plan(cfg)
     stamps = {u.done: u.done.stat().st_mtime_ns for u in units}
     second = subprocess.run(command, capture_output=True, text=True, timeout=600)
     assert second.returncode == 0, second.stdout[-3000:]
     assert {u.done: u.done.stat().st_mtime_ns for u in units} == stamps
+
+    fresh = tmp_path / "fresh_clone"
+    fresh_command = [*command[:3], "--scale=ci", f"--output_dir={fresh}", *command[5:]]
+    third = subprocess.run(fresh_command, capture_output=True, text=True, timeout=600)
+    assert third.returncode == 0, third.stdout[-3000:]
+    assert sorted(p.name for p in fresh.iterdir()) == sorted(p.name for p in published.iterdir())  # report only
+    again = json.loads((fresh / "results.json").read_text())
+    assert again == results and (fresh / "results.md").read_text() == (tmp_path / "results.md").read_text()

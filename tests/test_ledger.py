@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from lerobot_hop.experiment.__main__ import parse
+from lerobot_hop.experiment.budget import MIN_STEPS, budget_from_curve
 from lerobot_hop.experiment.ledger import Ledger, Result, canonical_command, fingerprints
 from lerobot_hop.experiment.plan import build_plan, results_of
 from lerobot_hop.experiment.units import Unit, run_units
@@ -159,3 +160,15 @@ def test_every_result_of_the_grid_has_its_own_record(tmp_path):
     priors = [r for r in results if "prior" in r.cell]
     assert {r.cell["prior"] for r in priors} == set(cfg.priors)
     assert all(ledger.kept_checkpoint(r) == cfg.release_dir / r.cell["prior"] for r in priors)
+
+
+def test_the_budget_rule_takes_the_first_checkpoint_near_the_best_smoothed_success():
+    steps = list(range(1000, 7000, 1000))
+    # smoothed: 0.15, 0.33, 0.63, 0.8, 0.83, 0.75: best 0.83, first within 0.1 of it at step 4000
+    assert budget_from_curve(steps, [0.1, 0.2, 0.7, 1.0, 0.7, 0.8]) == (4000, False)
+    # a lucky early checkpoint alone does not set the budget: the smoothed curve discounts it
+    assert budget_from_curve([*steps, 7000], [0.0, 0.9, 0.0, 0.6, 0.8, 0.7, 0.8]) == (5000, False)
+    # never below the minimum
+    assert budget_from_curve(steps, [0.9, 0.9, 0.9, 0.9, 0.9, 0.9]) == (MIN_STEPS, False)
+    # still rising at the end: the whole run, flagged
+    assert budget_from_curve(steps, [0.0, 0.1, 0.2, 0.3, 0.5, 0.7]) == (6000, True)

@@ -10,7 +10,7 @@ import draccus
 
 from lerobot_hop.experiment.config import CONFIGS_DIR, ExperimentConfig
 from lerobot_hop.experiment.ledger import Ledger, commit
-from lerobot_hop.experiment.plan import build_plan, results_of
+from lerobot_hop.experiment.plan import build_plan, drop_unfilmed_videos, results_of
 from lerobot_hop.experiment.report import write_report
 from lerobot_hop.experiment.units import Outcome, console, run_units
 
@@ -47,7 +47,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     def record(outcome: Outcome) -> None:
-        if outcome.status == "ran" and (path := ledger.write(outcome.unit, outcome.seconds)) is not None:
+        if outcome.status != "ran":
+            return
+        drop_unfilmed_videos(outcome.unit)
+        if (path := ledger.write(outcome.unit, outcome.seconds)) is not None:
             keep(cfg, [path, *ledger.released(outcome.unit)], outcome.unit.name)
 
     outcomes = [] if cfg.report_only else run_units(to_run, cfg.jobs, on_finish=record)

@@ -308,6 +308,26 @@ def _eval_unit(
     return Unit(name, command, out, needs=needs, env=ENV)
 
 
+def drop_unfilmed_videos(unit: Unit) -> list[Path]:
+    """Delete an evaluation's videos of episodes the env did not film; returns what was deleted.
+
+    lerobot-eval writes a video of each of its first 10 episodes whatever the env renders (its
+    `max_episodes_rendered` is fixed); past `--env.camera_episodes` the env renders black frames,
+    whose videos are noise, so an unfilmed episode leaves no file."""
+    filmed = next(
+        (int(a.split("=", 1)[1]) for a in unit.command if a.startswith("--env.camera_episodes=")), None
+    )
+    videos = unit.workdir / "videos"
+    if filmed is None or not videos.is_dir():
+        return []
+    unfilmed = [p for p in videos.glob("eval_episode_*.mp4") if int(p.stem.rsplit("_", 1)[1]) >= filmed]
+    for path in unfilmed:
+        path.unlink()
+    if not any(videos.iterdir()):
+        videos.rmdir()
+    return unfilmed
+
+
 def run_units_of(
     cfg: ExperimentConfig,
     runs: TaskRuns,

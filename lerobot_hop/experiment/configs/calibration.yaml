@@ -5,6 +5,8 @@
 scale: calibration
 jobs: 1
 output_dir: outputs/experiment/calibration
+ledger_dir: results/ledger
+release_dir: results/priors
 corpus: {num_clips: 64, attempts: 16, chunk_size: 4}
 pretrain: {steps: 4000, batch_size: 64, save_freq: 1000, log_freq: 100, lr: 3.0e-4, scheduler: cosine}
 bc: {steps: 6000, batch_size: 64, save_freq: 1000, log_freq: 100, lr: 3.0e-4, scheduler: cosine}

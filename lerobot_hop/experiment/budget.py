@@ -1,0 +1,138 @@
+"""Each arm's grid budget, from its calibration curve, by one rule for every arm (written down in
+docs/experiments.md#budgets before any grid run):
+
+    python -m lerobot_hop.experiment.budget [--config_path=...calibration.yaml] [--out=results/calibration]
+
+The calibration scale trains one seed of every arm long on 50 grasp & lift demos and scores every
+1000-step checkpoint on the validation episodes. The validation success is smoothed over each
+checkpoint and its two neighbours (10 episodes per checkpoint are noisy: ±30 points); an arm's budget
+is the first checkpoint step whose smoothed success is within `TOLERANCE` of that arm's best smoothed
+success, never below `MIN_STEPS`. An arm whose best comes at its last checkpoint is still rising: its
+budget is its whole calibration run, flagged. Writes budgets.json and the curves, success vs training
+steps and vs training core-seconds (calibration.png), from the ledger alone.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import draccus
+import numpy as np
+
+from lerobot_hop.experiment.config import CONFIGS_DIR, ExperimentConfig
+from lerobot_hop.experiment.ledger import Ledger
+from lerobot_hop.experiment.plan import Run, build_plan, results_of
+
+TOLERANCE = 0.10  # of success rate: one validation episode in ten
+MIN_STEPS = 2000
+WINDOW = 3  # checkpoints averaged: each one and its neighbours
+
+
+def smoothed(successes: list[float], window: int = WINDOW) -> list[float]:
+    """The mean over each checkpoint and its neighbours (fewer at the ends)."""
+    half = window // 2
+    return [float(np.mean(successes[max(0, i - half) : i + half + 1])) for i in range(len(successes))]
+
+
+def budget_from_curve(steps: list[int], successes: list[float]) -> tuple[int, bool]:
+    """(the budget, whether the curve was still rising at its end) by the rule above."""
+    curve = smoothed(successes)
+    best = max(curve)
+    reached = next(step for step, value in zip(steps, curve, strict=True) if value >= best - TOLERANCE)
+    rising = curve.index(best) == len(curve) - 1 and curve[-1] > curve[0]
+    return (steps[-1] if rising else max(reached, MIN_STEPS)), rising
+
+
+@dataclass
+class BudgetConfig:
+    config_path: Path = CONFIGS_DIR / "calibration.yaml"
+    out: Path = Path("results/calibration")
+
+
+@dataclass
+class Curve:
+    run: Run
+    steps: list[int]
+    successes: list[float]
+    core_seconds_per_step: float | None
+
+
+def curves(cfg: ExperimentConfig) -> list[Curve]:
+    """Every calibration run's recorded validation curve."""
+    units, runs = build_plan(cfg)
+    ledger = Ledger(cfg.ledger_dir, cfg.release_dir, cfg.output_dir, units, results_of(cfg, units, runs))
+    found = []
+    for run in runs:
+        scores = {step: ledger.record(unit) for step, unit in run.validations.items()}
+        scores = {step: r["success_rate"] for step, r in sorted(scores.items()) if r is not None}
+        if not scores:
+            continue
+        train = ledger.record(run.train)
+        per_step = None
+        if train and train.get("seconds"):
+            threads = int(train["environment"].get("threads") or 1)
+            per_step = train["seconds"] * threads / train["steps"]
+        found.append(Curve(run, list(scores), list(scores.values()), per_step))
+    return found
+
+
+def plot(found: list[Curve], out: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (by_step, by_time) = plt.subplots(1, 2, figsize=(12, 4.5))
+    for i, c in enumerate(found):
+        label = f"{c.run.arm} ({c.run.num_demos} demos, seed {c.run.seed})"
+        for ax, x in (
+            (by_step, c.steps),
+            (by_time, [s * (c.core_seconds_per_step or np.nan) / 3600 for s in c.steps]),
+        ):
+            ax.plot(x, c.successes, "o", color=f"C{i}", alpha=0.35, markersize=4)
+            ax.plot(x, smoothed(c.successes), "-", color=f"C{i}", label=label)
+    by_step.set(
+        xlabel="training step", ylabel="validation success (10 episodes; line: smoothed)", ylim=(-0.05, 1.05)
+    )
+    by_time.set(xlabel="training core-hours (this machine)", ylim=(-0.05, 1.05))
+    by_step.legend(fontsize=8)
+    fig.suptitle(f"calibration: {found[0].run.task}" if found else "calibration")
+    fig.tight_layout()
+    path = out / "calibration.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = draccus.parse(BudgetConfig, args=sys.argv[1:] if argv is None else argv)
+    cfg = draccus.parse(ExperimentConfig, config_path=args.config_path, args=[])
+    found = curves(cfg)
+    if not found:
+        raise SystemExit(f"no validation records of {args.config_path} in {cfg.ledger_dir}")
+    args.out.mkdir(parents=True, exist_ok=True)
+    budgets = {}
+    for c in found:
+        budget, rising = budget_from_curve(c.steps, c.successes)
+        budgets[c.run.arm] = {
+            "budget_steps": budget,
+            "still_rising": rising,
+            "steps": c.steps,
+            "validation_success": c.successes,
+            "smoothed": smoothed(c.successes),
+            "core_seconds_per_step": c.core_seconds_per_step,
+            "budget_core_minutes": budget * c.core_seconds_per_step / 60 if c.core_seconds_per_step else None,
+        }
+        flag = " (still rising: the whole run)" if rising else ""
+        print(f"{c.run.arm:22s} budget {budget:6d} steps{flag}; curve {c.successes}")
+    rule = {"tolerance": TOLERANCE, "min_steps": MIN_STEPS, "window": WINDOW, "doc": __doc__}
+    (args.out / "budgets.json").write_text(json.dumps({"rule": rule, "arms": budgets}, indent=2))
+    print(f"wrote {args.out / 'budgets.json'} and {plot(found, args.out)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
