@@ -540,7 +540,7 @@ def test_ci_scale_end_to_end_then_cached(tmp_path):
         assert (published / name).read_bytes() == (tmp_path / name).read_bytes()
     for run in runs:  # only the filmed episodes leave a video
         for unit in run.evals.values():
-            videos = sorted((unit.workdir / "videos").glob("*.mp4"))
+            videos = sorted((unit.workdir / "videos").rglob("*.mp4"))
             assert len(videos) == cfg.eval.filmed_episodes and all(v.stat().st_size > 0 for v in videos)
         assert not (run.validations[10].workdir / "videos").exists()
     units, _ = build_plan(cfg)
@@ -553,6 +553,7 @@ def test_ci_scale_end_to_end_then_cached(tmp_path):
     fresh_command = [*command[:3], "--scale=ci", f"--output_dir={fresh}", *command[5:]]
     third = subprocess.run(fresh_command, capture_output=True, text=True, timeout=600)
     assert third.returncode == 0, third.stdout[-3000:]
-    assert sorted(p.name for p in fresh.iterdir()) == sorted(p.name for p in published.iterdir())  # report only
+    # the report, and nothing else
+    assert sorted(p.name for p in fresh.iterdir()) == sorted(p.name for p in published.iterdir())
     again = json.loads((fresh / "results.json").read_text())
     assert again == results and (fresh / "results.md").read_text() == (tmp_path / "results.md").read_text()

@@ -58,6 +58,15 @@ class Curve:
     steps: list[int]
     successes: list[float]
     core_seconds_per_step: float | None
+    validation_seconds: float | None  # one checkpoint's validation, mean
+    test_seconds: float | None  # the nominal test
+
+    def run_core_minutes(self, budget: int, save_freq: int = 1000) -> float | None:
+        """One grid run of this arm at `budget`: training, a validation per checkpoint, the test."""
+        if None in (self.core_seconds_per_step, self.validation_seconds, self.test_seconds):
+            return None
+        seconds = budget * self.core_seconds_per_step + budget // save_freq * self.validation_seconds
+        return (seconds + self.test_seconds) / 60
 
 
 def curves(cfg: ExperimentConfig) -> list[Curve]:
@@ -73,10 +82,20 @@ def curves(cfg: ExperimentConfig) -> list[Curve]:
         train = ledger.record(run.train)
         per_step = None
         if train and train.get("seconds"):
-            threads = int(train["environment"].get("threads") or 1)
-            per_step = train["seconds"] * threads / train["steps"]
-        found.append(Curve(run, list(scores), list(scores.values()), per_step))
+            per_step = train["seconds"] * _threads(train) / train["steps"]
+        validations = [r for r in map(ledger.record, run.validations.values()) if r and r.get("seconds")]
+        validation_seconds = (
+            np.mean([r["seconds"] * _threads(r) for r in validations]) if validations else None
+        )
+        test = ledger.record(run.evals["nominal"]) if "nominal" in run.evals else None
+        test_seconds = test["seconds"] * _threads(test) if test and test.get("seconds") else None
+        curve = Curve(run, list(scores), list(scores.values()), per_step, validation_seconds, test_seconds)
+        found.append(curve)
     return found
+
+
+def _threads(record: dict) -> int:
+    return int(record["environment"].get("threads") or 1)
 
 
 def plot(found: list[Curve], out: Path) -> Path:
@@ -124,10 +143,14 @@ def main(argv: list[str] | None = None) -> int:
             "validation_success": c.successes,
             "smoothed": smoothed(c.successes),
             "core_seconds_per_step": c.core_seconds_per_step,
-            "budget_core_minutes": budget * c.core_seconds_per_step / 60 if c.core_seconds_per_step else None,
+            "validation_core_seconds": c.validation_seconds,
+            "test_core_seconds": c.test_seconds,
+            "run_core_minutes_at_budget": c.run_core_minutes(budget),
         }
         flag = " (still rising: the whole run)" if rising else ""
-        print(f"{c.run.arm:22s} budget {budget:6d} steps{flag}; curve {c.successes}")
+        cost = c.run_core_minutes(budget)
+        cost_text = "" if cost is None else f", one grid run {cost:.0f} core-min"
+        print(f"{c.run.arm:22s} budget {budget:6d} steps{flag}{cost_text}; curve {c.successes}")
     rule = {"tolerance": TOLERANCE, "min_steps": MIN_STEPS, "window": WINDOW, "doc": __doc__}
     (args.out / "budgets.json").write_text(json.dumps({"rule": rule, "arms": budgets}, indent=2))
     print(f"wrote {args.out / 'budgets.json'} and {plot(found, args.out)}")

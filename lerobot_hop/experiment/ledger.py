@@ -243,7 +243,7 @@ class Ledger:
         if "prior" in result.cell and (record := self.record(unit)) is not None:
             summaries = [n.workdir / "summary.json" for n in unit.needs]
             summary = next((json.loads(p.read_text()) for p in summaries if p.exists()), None)
-            (kept / "README.md").write_text(model_card(kept, record, summary))
+            (kept / "README.md").write_text(model_card(kept, record, self.path(result), summary))
         return [kept]
 
     def keep_checkpoint(self, result: Result) -> Path:
@@ -355,7 +355,15 @@ def commit(paths: list[Path], message: str, attempts: int = 5) -> bool:
     return False
 
 
-def model_card(folder: Path, record: dict, corpus: dict | None) -> str:
+def _shown(path: Path) -> str:
+    """A path as a user of this checkout would type it: relative to the working dir when inside it."""
+    try:
+        return path.resolve().relative_to(Path.cwd().resolve()).as_posix()
+    except ValueError:
+        return path.as_posix()
+
+
+def model_card(folder: Path, record: dict, record_path: Path, corpus: dict | None) -> str:
     """A released prior's README: what it was trained on and how, and how to finetune it."""
     config = json.loads((folder / "config.json").read_text())
     size = sum(p.stat().st_size for p in folder.rglob("*") if p.is_file())
@@ -377,7 +385,7 @@ def model_card(folder: Path, record: dict, corpus: dict | None) -> str:
         "## Finetune it",
         "",
         "```bash",
-        f"lerobot-train --policy.path={folder.as_posix()} \\",
+        f"lerobot-train --policy.path={_shown(folder)} \\",
         "    --dataset.repo_id=local/DEMOS --dataset.root=DEMOS_DIR \\",
         "    --policy.push_to_hub=false --steps=6000 --batch_size=64 --output_dir=outputs/my_finetune",
         "```",
@@ -391,10 +399,10 @@ def model_card(folder: Path, record: dict, corpus: dict | None) -> str:
         "## Training",
         "",
         f"- {record['steps']} steps at batch {record['batch_size']}, final training loss {loss}",
-        f"- {record['seconds'] or 0:.0f} s on {env['cpu']} ({env['threads'] or 'all'} threads), "
+        f"- {record['seconds'] or 0:.0f} s on {env['cpu']} (torch threads: {env['threads'] or 'all'}), "
         f"LeRobot {env['lerobot']}, torch {env['torch']}, commit {env['commit'][:10]}",
-        f"- fingerprint `{record['fingerprint']}` (its command and its corpus's, see the ledger record "
-        f"`results/ledger/priors/{record['prior']}/train.{record['fingerprint']}.json`)",
+        f"- fingerprint `{record['fingerprint']}` (of its command and its corpus's; the ledger record: "
+        f"`{_shown(record_path)}`)",
         "",
         "```",
         " ".join(record["canonical_command"]),

@@ -320,9 +320,12 @@ def drop_unfilmed_videos(unit: Unit) -> list[Path]:
     videos = unit.workdir / "videos"
     if filmed is None or not videos.is_dir():
         return []
-    unfilmed = [p for p in videos.glob("eval_episode_*.mp4") if int(p.stem.rsplit("_", 1)[1]) >= filmed]
+    unfilmed = [p for p in videos.rglob("eval_episode_*.mp4") if int(p.stem.rsplit("_", 1)[1]) >= filmed]
     for path in unfilmed:
         path.unlink()
+    for folder in sorted((p for p in videos.rglob("*") if p.is_dir()), reverse=True):  # deepest first
+        if not any(folder.iterdir()):
+            folder.rmdir()
     if not any(videos.iterdir()):
         videos.rmdir()
     return unfilmed
