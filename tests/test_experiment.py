@@ -500,6 +500,11 @@ def test_baseline_commands_train_and_evaluate_on_this_lerobot(tmp_path):
     assert [o.status for o in outcomes] == ["ran"] * len(units), [(o.unit.name, o.detail) for o in outcomes]
     for run in baselines:
         assert_inputs_normalised(checkpoint(run.train), demos.workdir)
+        if run.arm == "diffusion":  # the objective and optimiser the anchor was solved with reach LeRobot
+            trained = json.loads((checkpoint(run.train) / "config.json").read_text())
+            d = cfg.diffusion
+            assert (trained["prediction_type"], trained["optimizer_lr"]) == (d.prediction_type, d.lr)
+            assert trained["scheduler_warmup_steps"] == d.warmup_steps
         info = run.validations[first_checkpoint].workdir / "eval_info.json"
         assert len(episodes(info)["successes"]) == cfg.eval.validation_episodes
 

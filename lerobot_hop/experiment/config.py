@@ -90,7 +90,14 @@ class HopNetworkConfig:
 
 @dataclass
 class DiffusionArmConfig:
-    """LeRobot's diffusion policy, sized for a CPU (its 266M-parameter default is ~12 s a step here)."""
+    """LeRobot's diffusion policy, sized for a CPU (its 266M-parameter default is ~12 s a step here).
+
+    It predicts the clean action chunk (`prediction_type` "sample", which Diffusion Policy's code
+    offers beside its default "epsilon") at a peak lr of 1e-3 after 100 warmup steps: with epsilon
+    prediction at CPU budgets its denoiser had not learnt to use the observation (0/20 on open
+    cabinet after 5000 steps; swapping the observation for another frame's left its estimate
+    unchanged), while the sample objective solved it in 1500 steps (30/30).
+    results/diffusion_anchor/FINDINGS.md has the measurements."""
 
     down_dims: list[int] = field(default_factory=lambda: [64, 128, 256])
     n_obs_steps: int = 2
@@ -98,6 +105,9 @@ class DiffusionArmConfig:
     n_action_steps: int = 8
     noise_scheduler_type: str = "DDIM"
     num_inference_steps: int = 10
+    prediction_type: str = "sample"
+    lr: float = 1.0e-3
+    warmup_steps: int = 100
     # diffusion_depth only: its ResNet-18 sees the depth image resized to `resize_shape` (64x64: the
     # resolution the hop depth CNN sees, its depth_downsample 2), randomly cropped to crop_ratio of it
     # in training (centre crop at eval), as Diffusion Policy does

@@ -225,6 +225,8 @@ def _diffusion_init(cfg: ExperimentConfig, depth: bool) -> list[str]:
         f"--policy.n_action_steps={d.n_action_steps}",
         f"--policy.noise_scheduler_type={d.noise_scheduler_type}",
         f"--policy.num_inference_steps={d.num_inference_steps}",
+        f"--policy.prediction_type={d.prediction_type}", f"--policy.optimizer_lr={d.lr}",
+        f"--policy.scheduler_warmup_steps={d.warmup_steps}",
     ]  # fmt: skip
     if not depth:  # Diffusion Policy's low-dim recipe (LeRobot's pusht keypoints): inputs to [-1, 1]
         modes = {"VISUAL": "MEAN_STD", "STATE": "MIN_MAX", "ENV": "MIN_MAX", "ACTION": "MIN_MAX"}

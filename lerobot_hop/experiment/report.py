@@ -162,7 +162,8 @@ def _protocol(cfg: ExperimentConfig) -> list[str]:
     lines = []
     for label, names, training in (
         ("hop arms", [a for a in ARMS if a not in BASELINE_ARMS], cfg.bc),
-        ("baselines", BASELINE_ARMS, cfg.baseline),
+        ("diffusion", [a for a in BASELINE_ARMS if a != "act"], cfg.baseline),
+        ("ACT", ["act"], cfg.training("act")),
     ):
         used = [a for a in names if a in arms]
         if used:
@@ -172,7 +173,8 @@ def _protocol(cfg: ExperimentConfig) -> list[str]:
     if any(a in arms for a in BASELINE_ARMS):
         d, act = cfg.diffusion, cfg.act
         lines.append(
-            f"- diffusion: LeRobot's, down_dims {d.down_dims}, {d.noise_scheduler_type} "
+            f"- diffusion: LeRobot's, down_dims {d.down_dims}, predicting the {d.prediction_type} "
+            f"(lr {d.lr:g}, {d.warmup_steps} warmup steps), {d.noise_scheduler_type} "
             f"{d.num_inference_steps} steps, horizon {d.horizon}, {d.n_action_steps} actions per query; "
             "ACT: LeRobot's, dim_model "
             f"{act.dim_model}, feed-forward {act.dim_feedforward}, chunk {act.chunk_size}, "
