@@ -1,7 +1,7 @@
 """Each arm's grid budget, from its calibration curve, by one rule for every arm (written down in
 docs/experiments.md#budgets before any grid run):
 
-    python -m lerobot_hop.experiment.budget [--config_path=...calibration.yaml] [--out=results/calibration]
+    python -m lerobot_hop.experiment.budget [--calibration=...calibration.yaml] [--out=results/calibration]
 
 The calibration scale trains one seed of every arm long on 50 grasp & lift demos and scores every
 1000-step checkpoint on the validation episodes. The validation success is smoothed over each
@@ -48,7 +48,7 @@ def budget_from_curve(steps: list[int], successes: list[float]) -> tuple[int, bo
 
 @dataclass
 class BudgetConfig:
-    config_path: Path = CONFIGS_DIR / "calibration.yaml"
+    calibration: Path = CONFIGS_DIR / "calibration.yaml"  # the calibration scale's config
     out: Path = Path("results/calibration")
 
 
@@ -128,10 +128,10 @@ def plot(found: list[Curve], out: Path) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     args = draccus.parse(BudgetConfig, args=sys.argv[1:] if argv is None else argv)
-    cfg = draccus.parse(ExperimentConfig, config_path=args.config_path, args=[])
+    cfg = draccus.parse(ExperimentConfig, config_path=args.calibration, args=[])
     found = curves(cfg)
     if not found:
-        raise SystemExit(f"no validation records of {args.config_path} in {cfg.ledger_dir}")
+        raise SystemExit(f"no validation records of {args.calibration} in {cfg.ledger_dir}")
     args.out.mkdir(parents=True, exist_ok=True)
     budgets = {}
     for c in found:
