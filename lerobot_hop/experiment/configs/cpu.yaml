@@ -7,15 +7,23 @@
 # point cloud and depth); each run's other conditions and its
 # equal-budget test (every arm at step 9000) follow the whole grid. Runs in parts: finished units
 # are cached, an interrupted training run resumes from its last checkpoint.
+#
+# Network sizes are the calibration's (so one grid run fits an hour of this machine, and the prior is the
+# released results/priors/hop); the budgets below are placeholders until the calibration's curves fix
+# each arm's (docs/experiments.md#budgets-from-curves): start no grid run before that.
 scale: cpu
 jobs: 2
 output_dir: outputs/experiment/cpu
 publish_dir: results/cpu
+ledger_dir: results/ledger
+release_dir: results/priors
+hop: {dim_model: 128, n_layers: 2, n_heads: 4, pointnet_hidden_dims: [32, 32]}
+act: {dim_model: 128, dim_feedforward: 512, chunk_size: 20, n_action_steps: 10}
 corpus: {num_clips: 64, attempts: 16, chunk_size: 4}
 pretrain: {steps: 4000, batch_size: 64, save_freq: 1000, log_freq: 100, lr: 3.0e-4, scheduler: cosine}
 bc: {steps: 9000, batch_size: 64, save_freq: 1000, log_freq: 100, lr: 3.0e-4, scheduler: cosine}
 baseline: {steps: 20000, batch_size: 64, save_freq: 1000, log_freq: 100}
-eval: {n_episodes: 50, batch_size: 1, render_size: 128, filmed_episodes: 3, validation_episodes: 10,
+eval: {n_episodes: 50, batch_size: 1, render_size: 128, filmed_episodes: 2, validation_episodes: 10,
        equal_budget_step: 9000}
 tasks:
   - task: hop_grasp_lift
