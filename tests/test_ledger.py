@@ -10,7 +10,14 @@ from pathlib import Path
 
 from lerobot_hop.experiment.__main__ import parse
 from lerobot_hop.experiment.budget import MIN_STEPS, budget_from_curve
-from lerobot_hop.experiment.ledger import Ledger, Result, canonical_command, fingerprints
+from lerobot_hop.experiment.ledger import (
+    Ledger,
+    Result,
+    canonical_command,
+    fingerprints,
+    loss_curve,
+    training_seconds,
+)
 from lerobot_hop.experiment.plan import build_plan, results_of
 from lerobot_hop.experiment.units import Unit, run_units
 
@@ -172,3 +179,17 @@ def test_the_budget_rule_takes_the_first_checkpoint_near_the_best_smoothed_succe
     assert budget_from_curve(steps, [0.9, 0.9, 0.9, 0.9, 0.9, 0.9]) == (MIN_STEPS, False)
     # still rising at the end: the whole run, flagged
     assert budget_from_curve(steps, [0.0, 0.1, 0.2, 0.3, 0.5, 0.7]) == (6000, True)
+
+
+def test_a_resumed_run_after_a_kill_counts_its_steps_and_seconds_once(tmp_path):
+    """A killed lerobot-train leaves its progress line open; the resumed run's lines replace what the
+    killed one logged past its last checkpoint."""
+    log = tmp_path / "train.log"
+    line = "INFO ot_train.py:887 step:{} smpl:6K loss:{} grdn:1 updt_s:0.5 step_s:{}\n"
+    first = "".join(line.format(s, 0.5, 1.0) for s in (100, 200, 300))
+    killed = first + "INFO ot_train.py:929 Checkpoint policy after step 200\n" + "Training:  70%| 350/500\r"
+    resumed = f"$ {sys.executable} -m lerobot_hop.policies.hop.train --resume=true\n"
+    resumed += "".join(line.format("1K", 0.25, 2.0) for _ in range(3))
+    log.write_text(f"$ {sys.executable} -m train\n" + killed + resumed)
+    assert loss_curve(log, 100) == [(100, 0.5), (200, 0.5), (300, 0.25), (400, 0.25), (500, 0.25)]
+    assert training_seconds(log, 100) == 100 * (1.0 + 1.0 + 2.0 * 3)

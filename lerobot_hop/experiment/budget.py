@@ -81,8 +81,8 @@ def curves(cfg: ExperimentConfig) -> list[Curve]:
             continue
         train = ledger.record(run.train)
         per_step = None
-        if train and train.get("seconds"):
-            per_step = train["seconds"] * _threads(train) / train["steps"]
+        if train and train.get("training_seconds"):
+            per_step = train["training_seconds"] * _threads(train) / train["steps"]
         validations = [r for r in map(ledger.record, run.validations.values()) if r and r.get("seconds")]
         validation_seconds = (
             np.mean([r["seconds"] * _threads(r) for r in validations]) if validations else None

@@ -86,19 +86,23 @@ class Result:
 # lerobot-train logs "step:100 smpl:6K ep:29 epch:0.58 loss:0.279 ..." every log_freq steps; it
 # prints steps >= 1000 rounded ("1K"), so a line's step is counted instead, from the run's start or
 # from the checkpoint a resumed run starts at ("Checkpoint policy after step N" when it is saved).
-LOSS = re.compile(r"\bstep:\S+ .*?\bloss:([0-9.eE+-]+)")
+LOSS = re.compile(r"\bstep:\S+ .*?\bloss:([0-9.eE+-]+)(?:.*?\bstep_s:([0-9.eE+-]+))?")
 CHECKPOINT = re.compile(r"Checkpoint policy after step (\d+)")
+COMMAND_LINE = re.compile(r"\$ (?=/)")  # the unit runner's `$ <absolute path of the program> ...`
 
 
-def loss_curve(log: Path, log_freq: int) -> list[tuple[int, float]]:
-    """(step, training loss) pairs from a lerobot-train log. A resumed run (the unit runner appends
-    its `$ command` line to the log) goes on from the last checkpoint, and its losses replace those
-    the interrupted run logged past that checkpoint."""
+def _logged(log: Path, log_freq: int) -> dict[int, tuple[float, float | None]]:
+    """step -> (training loss, mean seconds per step over its log window) from a lerobot-train log. A
+    resumed run (the unit runner appends its `$ command` line to the log) goes on from the last
+    checkpoint, and its lines replace those the interrupted run logged past that checkpoint."""
     if not log.exists():
-        return []
-    curve: dict[int, float] = {}
+        return {}
+    logged: dict[int, tuple[float, float | None]] = {}
     step = checkpointed = commands = 0
-    for line in log.read_text(errors="replace").replace("\r", "\n").splitlines():
+    # tqdm ends its lines with \r; a killed run leaves its last one open, so a resumed run's `$ `
+    # line may follow it on the same line
+    text = COMMAND_LINE.sub("\n$ ", log.read_text(errors="replace").replace("\r", "\n"))
+    for line in text.splitlines():
         if line.startswith("$ "):
             commands += 1
             step = checkpointed if commands > 1 else 0
@@ -106,8 +110,20 @@ def loss_curve(log: Path, log_freq: int) -> list[tuple[int, float]]:
             checkpointed = int(match.group(1))
         for match in LOSS.finditer(line):
             step += log_freq
-            curve[step] = float(match.group(1))
-    return sorted(curve.items())
+            logged[step] = (float(match.group(1)), float(match.group(2)) if match.group(2) else None)
+    return dict(sorted(logged.items()))
+
+
+def loss_curve(log: Path, log_freq: int) -> list[tuple[int, float]]:
+    """(step, training loss) pairs from a lerobot-train log, a resumed run's included."""
+    return [(step, loss) for step, (loss, _) in _logged(log, log_freq).items()]
+
+
+def training_seconds(log: Path, log_freq: int) -> float | None:
+    """The optimisation's own time (data + update, LeRobot's step_s) summed over every logged window,
+    across resumes: what a run costs without its start-up, checkpoint saving or interruptions."""
+    times = [seconds for _, seconds in _logged(log, log_freq).values()]
+    return sum(times) * log_freq if times and None not in times else None
 
 
 def episodes(info_path: Path) -> dict:
@@ -269,8 +285,13 @@ class Ledger:
         """What a finished unit's own outputs say, for its record."""
         out = result.unit.workdir
         if result.kind == "train":
-            curve = loss_curve(result.unit.log, result.fields["log_freq"])
-            return {"loss_curve": curve, "final_loss": curve[-1][1] if curve else None}
+            log, log_freq = result.unit.log, result.fields["log_freq"]
+            curve = loss_curve(log, log_freq)
+            return {
+                "loss_curve": curve,
+                "final_loss": curve[-1][1] if curve else None,
+                "training_seconds": training_seconds(log, log_freq),
+            }
         if result.kind == "selection":
             return json.loads((out / "selection.json").read_text())
         outcome = episodes(out / "eval_info.json")

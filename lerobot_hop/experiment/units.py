@@ -113,6 +113,8 @@ def start_unit(unit: Unit, env: dict[str, str] | None = None) -> Outcome | Runni
             shutil.rmtree(unit.workdir)
     console.print(f"[bold]{unit.name}[/]\n[dim]$ {shlex.join(command)}[/]")
     with unit.log.open(log_mode) as log:
+        if log_mode == "a":
+            log.write("\n")  # a killed run leaves its last progress line open
         log.write(f"$ {shlex.join(command)}\n")
         log.flush()
         env = {**os.environ, **(env or {}), **unit.env}
