@@ -64,8 +64,8 @@ def main(argv: list[str] | None = None) -> int:
     if cfg.report_only:
         todo = [unit for unit in to_run if not unit.done.exists()]
         console.print(
-            f"report only: {len(units) - len(to_run)} of {len(units)} units covered by the ledger "
-            f"({cfg.ledger_dir}), {len(todo)} to run"
+            f"report only: {len(covered)} of {len(units)} units need not run (their results are in "
+            f"{cfg.ledger_dir}), {len(todo)} still to run"
         )
     return 2 if failed else 0
 
