@@ -41,7 +41,8 @@ def budget_from_curve(steps: list[int], successes: list[float]) -> tuple[int, bo
     """(the budget, whether the curve was still rising at its end) by the rule above."""
     curve = smoothed(successes)
     best = max(curve)
-    reached = next(step for step, value in zip(steps, curve, strict=True) if value >= best - TOLERANCE)
+    # "within TOLERANCE" includes exactly TOLERANCE (success rates come in tenths: ties are common)
+    reached = next(step for step, value in zip(steps, curve, strict=True) if value >= best - TOLERANCE - 1e-9)
     rising = curve.index(best) == len(curve) - 1 and curve[-1] > curve[0]
     return (steps[-1] if rising else max(reached, MIN_STEPS)), rising
 
