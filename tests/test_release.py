@@ -1,0 +1,71 @@
+"""The released prior (results/priors/hop): what every grid run on any machine finetunes. It must be
+small, match the ledger's fingerprint of the prior the grid would train, and finetune with plain
+`lerobot-train --policy.path=` from a fresh clone."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from lerobot_hop.experiment.__main__ import parse
+from lerobot_hop.experiment.ledger import Ledger
+from lerobot_hop.experiment.plan import BIN, ENV, build_plan, demos_unit, results_of
+
+ROOT = Path(__file__).resolve().parents[1]
+RELEASE = ROOT / "results" / "priors" / "hop"
+
+
+def test_the_release_is_small_and_documented():
+    files = [p for p in RELEASE.rglob("*") if p.is_file()]
+    assert {"config.json", "model.safetensors", "README.md", "ledger.json"} <= {p.name for p in files}
+    assert sum(p.stat().st_size for p in files) < 5e6
+    assert not (RELEASE / "training_state").exists()
+    card = (RELEASE / "README.md").read_text()
+    assert "lerobot-train --policy.path=results/priors/hop" in card
+    assert json.loads((RELEASE / "ledger.json").read_text())["fingerprint"] in card
+
+
+@pytest.mark.parametrize("scale", ["calibration", "cpu"])
+def test_a_fresh_clone_finetunes_the_release_instead_of_pretraining(scale, tmp_path, monkeypatch):
+    """With an empty output dir, the plan trains no prior: its pretrained arms read the release."""
+    monkeypatch.chdir(ROOT)
+    cfg = parse([f"--scale={scale}", f"--output_dir={tmp_path}"])
+    units, runs = build_plan(cfg)
+    ledger = Ledger(cfg.ledger_dir, cfg.release_dir, cfg.output_dir, units, results_of(cfg, units, runs))
+    prior = next(u for u in units if u.name == "pretrain hop")
+    assert cfg.release_dir == Path("results/priors") and ledger.has(prior), (
+        "the grid would train another prior"
+    )
+    to_run, _ = ledger.plan(units)
+    assert prior.workdir not in {u.workdir for u in to_run}
+    if cfg.priors == ["hop"]:  # no other prior reads the corpus: it is not rebuilt either
+        assert not any(u.name == "corpus" for u in to_run)
+    pretrained = [u for u in to_run if u.name.startswith("bc ") and " hop_pretrained " in u.name]
+    assert pretrained and all("--policy.path=results/priors/hop" in u.command for u in pretrained)
+
+
+def test_lerobot_train_finetunes_the_release(tmp_path):
+    cfg = parse(["--scale=ci", f"--output_dir={tmp_path}"])
+    demos = demos_unit(cfg, "hop_grasp_lift", 2, 0)
+    env = {**os.environ, **ENV, "HF_HOME": str(tmp_path / "hf"), "OMP_NUM_THREADS": "1"}
+    subprocess.run(demos.command, env=env, check=True, capture_output=True, timeout=600)
+    out = tmp_path / "finetune"
+    command = [
+        str(BIN / "lerobot-train"), f"--policy.path={RELEASE.relative_to(ROOT)}",
+        "--dataset.repo_id=local/hop_grasp_lift_n2_s0", f"--dataset.root={demos.workdir}",
+        "--policy.device=cpu", "--policy.push_to_hub=false", "--steps=2", "--batch_size=4", "--save_freq=2",
+        "--num_workers=0", f"--output_dir={out}",
+    ]  # fmt: skip
+    done = subprocess.run(command, env=env, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    tuned = json.loads((out / "checkpoints" / "last" / "pretrained_model" / "config.json").read_text())
+    released = json.loads((RELEASE / "config.json").read_text())
+    assert (tuned["type"], tuned["dim_model"], tuned["n_layers"]) == (
+        "hop",
+        released["dim_model"],
+        released["n_layers"],
+    )
