@@ -12,8 +12,7 @@ from pathlib import Path
 import pytest
 
 from lerobot_hop.experiment.__main__ import parse
-from lerobot_hop.experiment.ledger import Ledger
-from lerobot_hop.experiment.plan import BIN, ENV, build_plan, demos_unit, results_of
+from lerobot_hop.experiment.plan import BIN, ENV, build_plan, demos_unit, ledger_of
 
 ROOT = Path(__file__).resolve().parents[1]
 RELEASE = ROOT / "results" / "priors" / "hop"
@@ -35,7 +34,7 @@ def test_a_fresh_clone_finetunes_the_release_instead_of_pretraining(scale, tmp_p
     monkeypatch.chdir(ROOT)
     cfg = parse([f"--scale={scale}", f"--output_dir={tmp_path}"])
     units, runs = build_plan(cfg)
-    ledger = Ledger(cfg.ledger_dir, cfg.release_dir, cfg.output_dir, units, results_of(cfg, units, runs))
+    ledger = ledger_of(cfg, units, runs)
     prior = next(u for u in units if u.name == "pretrain hop")
     assert cfg.release_dir == Path("results/priors") and ledger.has(prior), (
         "the grid would train another prior"

@@ -9,8 +9,8 @@ from pathlib import Path
 import draccus
 
 from lerobot_hop.experiment.config import CONFIGS_DIR, ExperimentConfig
-from lerobot_hop.experiment.ledger import Ledger, commit
-from lerobot_hop.experiment.plan import build_plan, drop_unfilmed_videos, results_of
+from lerobot_hop.experiment.ledger import commit
+from lerobot_hop.experiment.plan import build_plan, drop_unfilmed_videos, ledger_of
 from lerobot_hop.experiment.report import write_report
 from lerobot_hop.experiment.units import Outcome, console, run_units
 
@@ -36,7 +36,7 @@ def parse(argv: list[str]) -> ExperimentConfig:
 def main(argv: list[str] | None = None) -> int:
     cfg = parse(sys.argv[1:] if argv is None else argv)
     units, runs = build_plan(cfg)
-    ledger = Ledger(cfg.ledger_dir, cfg.release_dir, cfg.output_dir, units, results_of(cfg, units, runs))
+    ledger = ledger_of(cfg, units, runs)
     keep(cfg, ledger.sync(units), "results finished before they were recorded")
     to_run, covered = ledger.plan(units)
     if cfg.dry_run:

@@ -23,8 +23,7 @@ import draccus
 import numpy as np
 
 from lerobot_hop.experiment.config import CONFIGS_DIR, ExperimentConfig
-from lerobot_hop.experiment.ledger import Ledger
-from lerobot_hop.experiment.plan import Run, build_plan, results_of
+from lerobot_hop.experiment.plan import Run, build_plan, ledger_of
 
 TOLERANCE = 0.10  # of success rate: one validation episode in ten
 MIN_STEPS = 2000
@@ -73,7 +72,7 @@ class Curve:
 def curves(cfg: ExperimentConfig) -> list[Curve]:
     """Every calibration run's recorded validation curve."""
     units, runs = build_plan(cfg)
-    ledger = Ledger(cfg.ledger_dir, cfg.release_dir, cfg.output_dir, units, results_of(cfg, units, runs))
+    ledger = ledger_of(cfg, units, runs)
     found = []
     for run in runs:
         scores = {step: ledger.record(unit) for step, unit in run.validations.items()}

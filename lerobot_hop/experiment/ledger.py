@@ -217,8 +217,8 @@ class Ledger:
             return False
         stamp = kept / "ledger.json"
         return (
-            not stamp.exists()
-            or json.loads(stamp.read_text())["fingerprint"] == self.fingerprint[result.unit.workdir]
+            stamp.exists()
+            and json.loads(stamp.read_text())["fingerprint"] == self.fingerprint[result.unit.workdir]
         )
 
     def write(self, unit: Unit, seconds: float | None) -> Path | None:
@@ -271,14 +271,8 @@ class Ledger:
         (partial / "ledger.json").write_text(
             json.dumps({"fingerprint": self.fingerprint[result.unit.workdir], "unit": result.unit.name})
         )
-        if kept.exists():
-            for stale in [p for p in kept.iterdir() if p.name not in {"README.md"}]:
-                shutil.rmtree(stale) if stale.is_dir() else stale.unlink()
-            for item in partial.iterdir():
-                item.replace(kept / item.name)
-            partial.rmdir()
-        else:
-            partial.replace(kept)
+        shutil.rmtree(kept, ignore_errors=True)  # a prior's model card is written anew (`released`)
+        partial.replace(kept)
         return kept
 
     def describe(self, result: Result) -> dict:

@@ -36,7 +36,7 @@ from lerobot_hop.experiment.config import (
     TrainingConfig,
     observation_of,
 )
-from lerobot_hop.experiment.ledger import Result
+from lerobot_hop.experiment.ledger import Ledger, Result
 from lerobot_hop.experiment.units import Unit
 from lerobot_hop.features import DEPTH_IMAGE, ENVIRONMENT_STATE, NUM_POINTS, STATE
 from lerobot_hop.robot.model import NUM_JOINTS
@@ -451,3 +451,8 @@ def results_of(cfg: ExperimentConfig, units: list[Unit], runs: list[Run]) -> lis
             fields = {"condition": "nominal", "checkpoint_step": step, "equal_budget": True}
             results.append(Result(run.equal_budget, "test", cell, f"test_step{step}", fields))
     return results
+
+
+def ledger_of(cfg: ExperimentConfig, units: list[Unit], runs: list[Run]) -> Ledger:
+    """The ledger of this plan's results."""
+    return Ledger(cfg.ledger_dir, cfg.release_dir, cfg.output_dir, units, results_of(cfg, units, runs))
