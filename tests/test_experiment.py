@@ -448,14 +448,14 @@ def test_ci_depth_scale_end_to_end(tmp_path):
     assert {(r["arm"], r["observation"]) for r in results["runs"]} == {(a, "depth") for a in DEPTH_ARMS}
     for entry in results["runs"]:
         assert 0.0 <= entry["success_rate"] <= 1.0 and entry["final_train_loss"] is not None
-        config = json.loads((Path(entry["checkpoint"]) / "config.json").read_text())
-        if entry["arm"] == "diffusion_depth":
-            assert set(config["input_features"]) == {"observation.state", "observation.image"}
-        else:  # HOP's depth CNN, though the demos also hold the point cloud
-            assert config["object_observation"] == "depth"
     assert "| hop_grasp_lift | diffusion_depth | depth |" in (tmp_path / "results.md").read_text()
     _, runs = build_plan(parse(["--scale=ci_depth", f"--output_dir={tmp_path}"]))
     for run in runs:
+        config = json.loads((checkpoint(run.train) / "config.json").read_text())
+        if run.arm == "diffusion_depth":
+            assert set(config["input_features"]) == {"observation.state", "observation.image"}
+        else:  # HOP's depth CNN, though the demos also hold the point cloud
+            assert config["object_observation"] == "depth"
         demos = next(u for u in run.train.needs if u.name.startswith("demos"))
         assert_inputs_normalised(checkpoint(run.train), demos.workdir)
 
