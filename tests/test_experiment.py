@@ -33,7 +33,7 @@ from lerobot_hop.experiment.config import (
     TrainingConfig,
 )
 from lerobot_hop.experiment.ledger import episodes, loss_curve
-from lerobot_hop.experiment.plan import build_plan, checkpoint
+from lerobot_hop.experiment.plan import build_plan, checkpoint, needed_by
 from lerobot_hop.experiment.report import mcnemar, paired_tests, wilson
 from lerobot_hop.experiment.select import SelectConfig, select
 from lerobot_hop.experiment.units import Unit, claim, run_unit, run_units, start_unit
@@ -343,6 +343,17 @@ def test_adding_a_seed_only_adds_units(tmp_path):
     after = {u.workdir: u.command for u in build_plan(more)[0]}
     assert all(after[w] == c for w, c in before.items())
     assert len(after) > len(before)
+
+
+def test_only_runs_the_named_units_and_what_they_need(tmp_path):
+    units, _ = build_plan(parse(["--scale=cpu", f"--output_dir={tmp_path}"]))
+    assert [u.name for u in needed_by(units, ["pretrain hand_only"])] == ["corpus", "pretrain hand_only"]
+    one_run = {u.name for u in needed_by(units, ["* hop_grasp_lift hop_pretrained n50 s1*"])}
+    run = "hop_grasp_lift hop_pretrained n50 s1"
+    assert {"corpus", "pretrain hop", "demos hop_grasp_lift n50 s1", f"bc {run}", f"select {run}"} <= one_run
+    assert not any("s0" in name or "scratch" in name or "hand_only" in name for name in one_run)
+    with pytest.raises(SystemExit, match="no unit"):
+        needed_by(units, ["pretrain nothing"])
 
 
 def test_report_only_runs_nothing_and_reports_what_finished(tmp_path):

@@ -10,7 +10,7 @@ import draccus
 
 from lerobot_hop.experiment.config import CONFIGS_DIR, ExperimentConfig
 from lerobot_hop.experiment.ledger import commit
-from lerobot_hop.experiment.plan import build_plan, drop_unfilmed_videos, ledger_of
+from lerobot_hop.experiment.plan import build_plan, drop_unfilmed_videos, ledger_of, needed_by
 from lerobot_hop.experiment.report import write_report
 from lerobot_hop.experiment.units import Outcome, console, run_units
 
@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     units, runs = build_plan(cfg)
     ledger = ledger_of(cfg, units, runs)
     keep(cfg, ledger.sync(units), "results finished before they were recorded")
-    to_run, covered = ledger.plan(units)
+    to_run, covered = ledger.plan(needed_by(units, cfg.only) if cfg.only else units)
     if cfg.dry_run:
         recorded = {u.workdir for u in covered}
         for unit in [*to_run, *covered]:

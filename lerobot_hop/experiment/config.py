@@ -195,6 +195,9 @@ class ExperimentConfig:
     # threads): 2 keeps both cores of this machine busy through the grid's independent runs
     jobs: int = 1
     dry_run: bool = False  # print the plan (every command) and stop
+    # run only the units whose names match one of these shell patterns (e.g. "pretrain *") and what
+    # they need: a part of the grid while the rest waits (a prior to release, one arm's runs)
+    only: list[str] | None = None
     report_only: bool = False  # run nothing: report (and publish) the evaluations finished so far
 
     def __post_init__(self) -> None:

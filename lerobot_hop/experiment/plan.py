@@ -25,6 +25,7 @@ from __future__ import annotations
 import json
 import sys
 from dataclasses import dataclass
+from fnmatch import fnmatch
 from pathlib import Path
 
 from lerobot_hop.envs.configs import CONDITION_FLAGS
@@ -451,6 +452,20 @@ def results_of(cfg: ExperimentConfig, units: list[Unit], runs: list[Run]) -> lis
             fields = {"condition": "nominal", "checkpoint_step": step, "equal_budget": True}
             results.append(Result(run.equal_budget, "test", cell, f"test_step{step}", fields))
     return results
+
+
+def needed_by(units: list[Unit], patterns: list[str]) -> list[Unit]:
+    """The units whose names match a pattern (fnmatch), with everything they need, in plan order."""
+    wanted = [u for u in units if any(fnmatch(u.name, p) for p in patterns)]
+    if not wanted:
+        raise SystemExit(f"no unit of the plan is named like {patterns} (see --dry_run=true)")
+    keep, stack = set(), list(wanted)
+    while stack:
+        unit = stack.pop()
+        if unit.workdir not in keep:
+            keep.add(unit.workdir)
+            stack.extend(unit.needs)
+    return [u for u in units if u.workdir in keep]
 
 
 def ledger_of(cfg: ExperimentConfig, units: list[Unit], runs: list[Run]) -> Ledger:
