@@ -166,8 +166,9 @@ def test_arms_share_demos_budget_and_eval_seeds(tmp_path):
         assert validation_seeds == {str(cfg.eval.validation_seed)}
 
 
-def test_every_checkpoint_is_validated_and_the_selected_one_tested(tmp_path):
-    cfg = parse(["--scale=cpu", f"--output_dir={tmp_path}"])
+@pytest.mark.parametrize("scale", ["cpu", "paper"])
+def test_every_checkpoint_is_validated_and_the_selected_one_tested(tmp_path, scale):
+    cfg = parse([f"--scale={scale}", f"--output_dir={tmp_path}"])
     units, runs = build_plan(cfg)
     order = {u.workdir: i for i, u in enumerate(units)}
     for run in runs:
@@ -181,8 +182,12 @@ def test_every_checkpoint_is_validated_and_the_selected_one_tested(tmp_path):
         for unit in run.evals.values():
             assert unit.needs == (run.select,)
             assert flag(unit.command, "policy.path") == str(run.select.workdir / "pretrained_model")
-            assert flag(unit.command, "eval.n_episodes") == "50"
-        assert flag(run.equal_budget.command, "policy.path") == str(checkpoint(run.train, 9000))
+            assert flag(unit.command, "eval.n_episodes") == str(cfg.eval.n_episodes)
+        if cfg.eval.equal_budget_step is None:
+            assert run.equal_budget is None
+        else:
+            equal_step = cfg.eval.equal_budget_step
+            assert flag(run.equal_budget.command, "policy.path") == str(checkpoint(run.train, equal_step))
     # each run whole (train, validations, select, every test) before the next run trains, in config
     # order: a session that trains a run also tests it, so its checkpoints are never needed again
     trains = [order[r.train.workdir] for r in runs]
@@ -191,7 +196,8 @@ def test_every_checkpoint_is_validated_and_the_selected_one_tested(tmp_path):
         positions = [order[u.workdir] for u in run.units]
         assert positions == sorted(positions) and positions[-1] < next_train
         members = {u.workdir for u in run.units}
-        assert members >= {u.workdir for u in (*run.evals.values(), run.equal_budget, run.select)}
+        tests = [*run.evals.values(), *([run.equal_budget] if run.equal_budget else [])]
+        assert members >= {u.workdir for u in (*tests, run.select)}
 
 
 def test_pretrained_arms_finetune_their_own_prior(tmp_path):

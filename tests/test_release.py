@@ -33,6 +33,8 @@ def test_a_fresh_clone_finetunes_the_release_instead_of_pretraining(scale, tmp_p
     """With an empty output dir, the plan trains no prior: its pretrained arms read the release."""
     monkeypatch.chdir(ROOT)
     cfg = parse([f"--scale={scale}", f"--output_dir={tmp_path}"])
+    for task_runs in cfg.tasks:  # a seed no session ran: its BC runs are planned, whatever the ledger holds
+        task_runs.seeds = [99]
     units, runs = build_plan(cfg)
     ledger = ledger_of(cfg, units, runs)
     prior = next(u for u in units if u.name == "pretrain hop")

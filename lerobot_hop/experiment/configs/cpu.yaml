@@ -1,16 +1,19 @@
 # The README's headline comparison on a 2-core CPU, by the paper's protocol: every arm saves a
 # checkpoint every 1000 steps, each is scored on 10 validation episodes (their own seeds), and the
-# best (`lerobot_hop.experiment.select`) is tested on 50 episodes. Budgets: the hop arms 9000 steps
-# (the paper's), diffusion and ACT 20,000 (the paper saw diffusion plateau by 15,000), each with its
-# own optimiser and schedule. Listed in the order it runs: grasp & lift at 50 demos (every arm,
-# 3 seeds), then at 10 demos, then the other tasks, then grasp & drop and grasp & pour (15 demos,
-# point cloud and depth); each run's other conditions and its
-# equal-budget test (every arm at step 9000) follow the whole grid. Runs in parts: finished units
-# are cached, an interrupted training run resumes from its last checkpoint.
+# best (`lerobot_hop.experiment.select`) is tested on 50 episodes. Listed in the order it runs: grasp
+# & lift at 50 demos (every arm, 3 seeds), then at 10 demos, then the other tasks, then grasp & drop
+# and grasp & pour (15 demos, point cloud and depth); each run's other conditions follow its nominal
+# test. Runs in parts: finished results are in the ledger (results/ledger), an interrupted training
+# run resumes from its last checkpoint.
 #
-# Network sizes are the calibration's (so one grid run fits an hour of this machine, and the prior is the
-# released results/priors/hop); the budgets below are placeholders until the calibration's curves fix
-# each arm's (docs/experiments.md#budgets-from-curves): start no grid run before that.
+# Network sizes are the calibration's (so one grid run fits about an hour of this machine, and the
+# prior is the released results/priors/hop). Budgets come from the calibration curves by the rule in
+# docs/experiments.md#budgets-from-curves (results/calibration/budgets.json): the hop arms share one
+# training config, so their budget is the larger of hop_scratch's (3000) and hop_pretrained's (6000,
+# flagged: its best smoothed score is at its last checkpoint, on a curve flat at 0.8-0.9 from 2000);
+# the calibration's seed-0 hop runs are then this grid's seed-0 cells (same commands, same
+# fingerprints). The baselines' budgets below are placeholders until their curves are in: start no
+# baseline grid run before that.
 scale: cpu
 jobs: 2
 output_dir: outputs/experiment/cpu
@@ -21,10 +24,9 @@ hop: {dim_model: 128, n_layers: 2, n_heads: 4, pointnet_hidden_dims: [32, 32]}
 act: {dim_model: 128, dim_feedforward: 512, chunk_size: 20, n_action_steps: 10}
 corpus: {num_clips: 64, attempts: 16, chunk_size: 4}
 pretrain: {steps: 4000, batch_size: 64, save_freq: 1000, log_freq: 100, lr: 3.0e-4, scheduler: cosine}
-bc: {steps: 9000, batch_size: 64, save_freq: 1000, log_freq: 100, lr: 3.0e-4, scheduler: cosine}
+bc: {steps: 6000, batch_size: 64, save_freq: 1000, log_freq: 100, lr: 3.0e-4, scheduler: cosine}
 baseline: {steps: 20000, batch_size: 64, save_freq: 1000, log_freq: 100}
-eval: {n_episodes: 50, batch_size: 1, render_size: 128, filmed_episodes: 2, validation_episodes: 10,
-       equal_budget_step: 9000}
+eval: {n_episodes: 50, batch_size: 1, render_size: 128, filmed_episodes: 2, validation_episodes: 10}
 tasks:
   - task: hop_grasp_lift
     num_demos: [50]
