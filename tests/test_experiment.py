@@ -34,7 +34,7 @@ from lerobot_hop.experiment.config import (
 )
 from lerobot_hop.experiment.ledger import episodes, loss_curve
 from lerobot_hop.experiment.plan import build_plan, checkpoint, needed_by
-from lerobot_hop.experiment.report import mcnemar, paired_tests, wilson
+from lerobot_hop.experiment.report import equal_compute, mcnemar, paired_tests, wilson
 from lerobot_hop.experiment.select import SelectConfig, select
 from lerobot_hop.experiment.units import Unit, claim, run_unit, run_units, start_unit
 from lerobot_hop.features import STATE
@@ -279,6 +279,28 @@ def test_select_breaks_full_ties_toward_the_earlier_checkpoint(tmp_path):
     val, checkpoints = _validation(tmp_path, {1000: (0.5, 1.0), 2000: (0.5, 1.0)})
     assert select(SelectConfig(val, checkpoints, tmp_path / "selected", prune=False)).step == 1000
     assert (checkpoints / "002000" / "training_state").is_dir()
+
+
+def test_equal_compute_takes_each_arms_checkpoint_nearest_the_cheapest_arms_budget(tmp_path):
+    _, runs = build_plan(parse(["--scale=ci", f"--output_dir={tmp_path}"]))
+    per_step = {"hop_pretrained": 1.0, "hop_scratch": 1.0, "diffusion": 0.5, "act": 3.0}
+
+    class Records:  # the two things equal_compute reads from a ledger
+        def core_seconds_per_step(self, train):
+            return next(per_step[r.arm] for r in runs if r.train is train)
+
+        def record(self, unit):
+            step = next(s for r in runs for s, u in r.validations.items() if u is unit)
+            wins = step // 10  # of 2 validation episodes
+            return {"success_rate": wins / 2, "successes": [True] * wins + [False] * (2 - wins)}
+
+    entries = {e["arm"]: e for e in equal_compute(Records(), runs)}
+    # diffusion's whole 20 steps cost 10 core-seconds, the least: every arm is read there
+    assert {e["core_hours"] for e in entries.values()} == {10 / 3600}
+    assert {arm: e["checkpoint_step"] for arm, e in entries.items()} == {
+        "hop_pretrained": 10, "hop_scratch": 10, "diffusion": 20, "act": 10,
+    }  # fmt: skip
+    assert entries["diffusion"]["success_rate"] == 1.0 and entries["act"]["successes"] == [True, False]
 
 
 def test_intervals_and_paired_test_match_known_values():
@@ -552,6 +574,9 @@ def test_ci_scale_end_to_end_then_cached(tmp_path):
     assert {(v["arm"], v["step"]) for v in results["validation"]} == {(a, s) for a in arms for s in (10, 20)}
     assert {e["arm"] for e in results["equal_budget"]} == arms
     assert {t["arm"] for t in results["paired"]} == arms - {"hop_pretrained"}
+    assert {(e["arm"], e["checkpoint_step"] in (10, 20)) for e in results["equal_compute"]} == {
+        (a, True) for a in arms
+    }
     _, runs = build_plan(cfg)
     for run in runs:
         demos = next(u for u in run.train.needs if u.name.startswith("demos"))

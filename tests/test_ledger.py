@@ -120,6 +120,18 @@ def test_a_fresh_machine_reruns_nothing_the_ledger_holds(tmp_path):
     assert not (tmp_path / "out2").exists()
 
 
+def test_a_record_holds_the_torch_threads_its_unit_ran_with(tmp_path, monkeypatch):
+    """Core-seconds (the budgets' and the equal-compute table's cost) need the unit's threads, which
+    `jobs` sets per unit, not the recording process's."""
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    monkeypatch.setattr("os.cpu_count", lambda: 4)
+    train, test, results = chain(tmp_path / "out")
+    ledger = Recorded(tmp_path / "ledger", tmp_path / "releases", tmp_path / "out", [train, test], results)
+    to_run, _ = ledger.plan([train, test])
+    run_units(to_run, jobs=2, on_finish=lambda o: record(ledger, o))
+    assert ledger.record(test)["environment"]["threads"] == "2"  # 4 cores / 2 jobs
+
+
 def test_a_kept_checkpoint_replaces_the_unit_that_trained_it(tmp_path):
     root = tmp_path / "ledger"
     train, test, results = chain(tmp_path / "out1")

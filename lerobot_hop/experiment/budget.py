@@ -23,6 +23,7 @@ import draccus
 import numpy as np
 
 from lerobot_hop.experiment.config import CONFIGS_DIR, ExperimentConfig
+from lerobot_hop.experiment.ledger import core_seconds
 from lerobot_hop.experiment.plan import Run, build_plan, ledger_of
 
 TOLERANCE = 0.10  # of success rate: one validation episode in ten
@@ -79,23 +80,14 @@ def curves(cfg: ExperimentConfig) -> list[Curve]:
         scores = {step: r["success_rate"] for step, r in sorted(scores.items()) if r is not None}
         if not scores:
             continue
-        train = ledger.record(run.train)
-        per_step = None
-        if train and train.get("training_seconds"):
-            per_step = train["training_seconds"] * _threads(train) / train["steps"]
+        per_step = ledger.core_seconds_per_step(run.train)
         validations = [r for r in map(ledger.record, run.validations.values()) if r and r.get("seconds")]
-        validation_seconds = (
-            np.mean([r["seconds"] * _threads(r) for r in validations]) if validations else None
-        )
+        validation_seconds = np.mean([core_seconds(r) for r in validations]) if validations else None
         test = ledger.record(run.evals["nominal"]) if "nominal" in run.evals else None
-        test_seconds = test["seconds"] * _threads(test) if test and test.get("seconds") else None
+        test_seconds = core_seconds(test) if test else None
         curve = Curve(run, list(scores), list(scores.values()), per_step, validation_seconds, test_seconds)
         found.append(curve)
     return found
-
-
-def _threads(record: dict) -> int:
-    return int(record["environment"].get("threads") or 1)
 
 
 def plot(found: list[Curve], out: Path) -> Path:

@@ -142,8 +142,8 @@ def episodes(info_path: Path) -> dict:
     }
 
 
-def environment() -> dict:
-    """Where a record was made: versions, commit, CPU, threads."""
+def environment(threads: str | None = None) -> dict:
+    """Where a record was made: versions, commit, CPU, the unit's torch threads (None: its default)."""
     import lerobot
     import mujoco
     import torch
@@ -170,9 +170,23 @@ def environment() -> dict:
         "dirty": bool(git("status", "--porcelain", "--untracked-files=no", "--", "lerobot_hop")),
         "cpu": cpu,
         "cpu_count": os.cpu_count(),
-        "threads": os.environ.get("OMP_NUM_THREADS"),
+        "threads": threads,
         "platform": platform.platform(),
     }
+
+
+def core_seconds(record: dict, key: str = "seconds") -> float | None:
+    """A record's `key` seconds times the torch threads its unit ran with: the cost in core-seconds
+    (one thread where none was recorded: the grid's `jobs: 2` ran each unit on one)."""
+    value = record.get(key)
+    return value * int(record["environment"].get("threads") or 1) if value else None
+
+
+def _threads_of(unit: Unit) -> str | None:
+    """The torch threads a finished unit ran with, from its done marker."""
+    with contextlib.suppress(OSError, ValueError):
+        return json.loads(unit.done.read_text()).get("threads")
+    return None
 
 
 class Ledger:
@@ -207,6 +221,12 @@ class Ledger:
         path = self.path(result)
         return json.loads(path.read_text()) if path.exists() else None
 
+    def core_seconds_per_step(self, train: Unit) -> float | None:
+        """A recorded training run's cost per step, in core-seconds (across its resumes)."""
+        record = self.record(train)
+        seconds = core_seconds(record, "training_seconds") if record else None
+        return seconds / record["steps"] if seconds else None
+
     def has(self, unit: Unit) -> bool:
         result = self.results.get(unit.workdir)
         return result is not None and self.path(result).exists()
@@ -239,7 +259,7 @@ class Ledger:
             "canonical_command": canonical_command(unit.command, self.output_dir),
             "device": next((a.split("=", 1)[1] for a in unit.command if a.startswith(DEVICE_FLAG)), None),
             "recorded_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-            "environment": environment(),
+            "environment": environment(_threads_of(unit)),
         }
         path = self.path(result)
         path.parent.mkdir(parents=True, exist_ok=True)

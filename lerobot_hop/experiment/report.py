@@ -88,6 +88,45 @@ def collect(ledger: Ledger, runs: list[Run]) -> dict[str, list[dict]]:
     }
 
 
+def equal_compute(ledger: Ledger, runs: list[Run]) -> list[dict]:
+    """Every run's validated checkpoint nearest the same training cost: per task and number of demos,
+    the cheapest arm's whole budget in core-seconds. An arm's cost per step is the median over its
+    runs there (wall seconds x threads: a run slowed by a neighbour counts less). Each checkpoint is
+    scored on its validation episodes, which did not choose it (its step is fixed by the cost alone)."""
+    cells: dict[tuple, list[tuple[Run, float, dict[int, dict]]]] = defaultdict(list)
+    for run in runs:
+        per_step = ledger.core_seconds_per_step(run.train)
+        scored = {step: r for step, unit in run.validations.items() if (r := ledger.record(unit))}
+        if per_step and scored:
+            cells[(run.task, run.num_demos)].append((run, per_step, scored))
+    entries = []
+    for cell in cells.values():
+        costs: dict[str, list[float]] = defaultdict(list)
+        for run, per_step, _ in cell:
+            costs[run.arm].append(per_step)
+        per_step_of = {arm: float(np.median(c)) for arm, c in costs.items()}
+        cost = min(max(run.validations) * per_step_of[run.arm] for run, _, _ in cell)
+        for run, _, scored in cell:
+            per_step = per_step_of[run.arm]
+            step = min(scored, key=lambda s: abs(s * per_step - cost))
+            record = scored[step]
+            entries.append(
+                {
+                    "task": run.task,
+                    "arm": run.arm,
+                    "num_demos": run.num_demos,
+                    "seed": run.seed,
+                    "condition": "nominal",
+                    "core_hours": cost / 3600,
+                    "checkpoint_step": step,
+                    "checkpoint_core_hours": step * per_step / 3600,
+                    "success_rate": record["success_rate"],
+                    "successes": record["successes"],
+                }
+            )
+    return entries
+
+
 def summarise(entries: list[dict]) -> dict[tuple, dict]:
     """(task, arm, num_demos, condition) -> mean, std and count over seeds, and the Wilson interval of
     the episodes pooled over seeds."""
@@ -216,6 +255,19 @@ def markdown(cfg: ExperimentConfig, results: dict) -> str:
         lines += ["| task | arm | demos | success |", "|---|---|---|---|"]
         for (task, arm, demos, _), s in summarise(results["equal_budget"]).items():
             lines.append(f"| {task} | {arm} | {demos} | {_cell(s)} |")
+    if results.get("equal_compute"):
+        lines += [
+            "",
+            "Equal compute: every arm's checkpoint nearest the same training core-hours (the cheapest "
+            "arm's budget, per task and demos), scored on its validation episodes, which did not choose it.",
+            "",
+            "| task | demos | core-hours | arm | checkpoint steps | validation success |",
+            "|---|---|---|---|---|---|",
+        ]
+        cost = {(e["task"], e["num_demos"]): e["core_hours"] for e in results["equal_compute"]}
+        for (task, arm, demos, _), s in summarise(results["equal_compute"]).items():
+            steps = ", ".join(map(str, sorted(s["checkpoint_steps"])))
+            lines.append(f"| {task} | {demos} | {cost[(task, demos)]:.2f} | {arm} | {steps} | {_cell(s)} |")
     if results["paired"]:
         lines += ["", "Paired tests (same seeds, same test episodes): McNemar's exact test, two-sided.", ""]
         lines += [
@@ -372,6 +424,7 @@ def write_report(cfg: ExperimentConfig, ledger: Ledger, runs: list[Run]) -> dict
     out.mkdir(parents=True, exist_ok=True)
     results: dict = {"scale": cfg.scale, **collect(ledger, runs)}
     results["paired"] = paired_tests(results["runs"])
+    results["equal_compute"] = equal_compute(ledger, runs)
     results["summary"] = [
         {"task": task, "arm": arm, "observation": observation_of(arm), "num_demos": n, "condition": c, **v}
         for (task, arm, n, c), v in summarise(results["runs"]).items()

@@ -87,6 +87,7 @@ class Running:
     unit: Unit
     process: subprocess.Popen
     lock: IO
+    threads: str | None = None  # the unit's OMP_NUM_THREADS (None: torch's default)
     started: float = field(default_factory=time.perf_counter)
 
 
@@ -119,7 +120,7 @@ def start_unit(unit: Unit, env: dict[str, str] | None = None) -> Outcome | Runni
         log.flush()
         env = {**os.environ, **(env or {}), **unit.env}
         process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env)
-    return Running(unit, process, lock)
+    return Running(unit, process, lock, threads=env.get("OMP_NUM_THREADS"))
 
 
 def finish_unit(running: Running) -> Outcome:
@@ -130,7 +131,12 @@ def finish_unit(running: Running) -> Outcome:
             detail = f"exit status {running.process.returncode}; log: {unit.log}"
             console.print(f"[red]✗ {unit.name}[/] ({detail})")
             return Outcome(unit, "failed", seconds, detail)
-        record = {"command": unit.command, "seconds": seconds, "exit_code": running.process.returncode}
+        record = {
+            "command": unit.command,
+            "seconds": seconds,
+            "exit_code": running.process.returncode,
+            "threads": running.threads,
+        }
         unit.done.write_text(json.dumps(record, indent=2))
         console.print(f"[green]✓ {unit.name}[/] in {seconds:.0f} s")
         return Outcome(unit, "ran", seconds)
