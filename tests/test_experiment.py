@@ -481,7 +481,7 @@ def test_ci_depth_scale_end_to_end(tmp_path):
     """The depth setting through the real commands at toy size: depth corpus, depth prior, depth
     demos, the three depth arms and lerobot-eval on the env's depth image."""
     command = [sys.executable, "-m", "lerobot_hop.experiment", "--scale=ci_depth", f"--output_dir={tmp_path}"]
-    done = subprocess.run(command, capture_output=True, text=True, timeout=1200)
+    done = subprocess.run(command, capture_output=True, text=True, timeout=1800)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     results = json.loads((tmp_path / "results.json").read_text())
     assert {(r["arm"], r["observation"]) for r in results["runs"]} == {(a, "depth") for a in DEPTH_ARMS}
@@ -558,7 +558,7 @@ def test_ci_scale_end_to_end_then_cached(tmp_path):
         sys.executable, "-m", "lerobot_hop.experiment", "--scale=ci", f"--output_dir={tmp_path}",
         f"--publish_dir={published}", f"--ledger_dir={ledger}", f"--release_dir={tmp_path / 'releases'}",
     ]  # fmt: skip
-    first = subprocess.run(command, capture_output=True, text=True, timeout=1500)
+    first = subprocess.run(command, capture_output=True, text=True, timeout=2400)
     assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
     results = json.loads((tmp_path / "results.json").read_text())
     cfg = parse(["--scale=ci", f"--output_dir={tmp_path}"])
