@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from lerobot_hop.experiment.__main__ import parse
-from lerobot_hop.experiment.budget import MIN_STEPS, budget_from_curve
+from lerobot_hop.experiment.budget import MIN_STEPS, budget_from_curve, budget_over_curves
 from lerobot_hop.experiment.ledger import (
     Ledger,
     Result,
@@ -191,6 +191,18 @@ def test_the_budget_rule_takes_the_first_checkpoint_near_the_best_smoothed_succe
     assert budget_from_curve(steps, [0.9, 0.9, 0.9, 0.9, 0.9, 0.9]) == (MIN_STEPS, False)
     # still rising at the end: the whole run, flagged
     assert budget_from_curve(steps, [0.0, 0.1, 0.2, 0.3, 0.5, 0.7]) == (6000, True)
+
+
+def test_an_arms_budget_covers_its_latest_plateau_over_its_tasks():
+    """A baseline solved by step 1000 on grasp & lift but only from step 4000 on the anchor's task
+    gets the anchor's budget, not the calibration's."""
+    steps = list(range(1000, 7000, 1000))
+    grasp_lift = (steps, [0.9, 1.0, 1.0, 0.9, 0.9, 1.0])
+    anchor = (steps, [0.2, 0.4, 0.6, 0.9, 1.0, 0.9])  # smoothed 0.3, 0.4, 0.63, 0.83, 0.93, 0.95
+    assert budget_over_curves([grasp_lift]) == (MIN_STEPS, False)
+    assert budget_over_curves([grasp_lift, anchor]) == (6000, True)
+    anchor_flat = (steps, [0.2, 0.4, 0.9, 0.9, 1.0, 0.8])  # smoothed 0.3, 0.5, 0.73, 0.93, 0.9, 0.9
+    assert budget_over_curves([grasp_lift, anchor_flat]) == (4000, False)
 
 
 def test_a_resumed_run_after_a_kill_counts_its_steps_and_seconds_once(tmp_path):

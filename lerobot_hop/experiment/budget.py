@@ -8,8 +8,11 @@ The calibration scale trains one seed of every arm long on 50 grasp & lift demos
 checkpoint and its two neighbours (10 episodes per checkpoint are noisy: ±30 points); an arm's budget
 is the first checkpoint step whose smoothed success is within `TOLERANCE` of that arm's best smoothed
 success, never below `MIN_STEPS`. An arm whose best comes at its last checkpoint is still rising: its
-budget is its whole calibration run, flagged. Writes budgets.json and the curves, success vs training
-steps and vs training core-seconds (calibration.png), from the ledger alone.
+budget is its whole calibration run, flagged. A baseline also has a curve on the anchor's task (open
+cabinet, `--anchor`): its budget is the larger of the two the rule gives, so that a task which needs
+more steps than grasp & lift does not cut it below its plateau there. Writes budgets.json and the
+curves, success vs training steps and vs training core-seconds (calibration.png), from the ledger
+alone.
 """
 
 from __future__ import annotations
@@ -47,9 +50,15 @@ def budget_from_curve(steps: list[int], successes: list[float]) -> tuple[int, bo
     return (steps[-1] if rising else max(reached, MIN_STEPS)), rising
 
 
+def budget_over_curves(found: list[tuple[list[int], list[float]]]) -> tuple[int, bool]:
+    """An arm's budget from its curves on several tasks: the largest, flagged if that one was rising."""
+    return max(budget_from_curve(steps, successes) for steps, successes in found)
+
+
 @dataclass
 class BudgetConfig:
     calibration: Path = CONFIGS_DIR / "calibration.yaml"  # the calibration scale's config
+    anchor: Path | None = CONFIGS_DIR / "anchor.yaml"  # the baselines' curves on a second task
     out: Path = Path("results/calibration")
 
 
@@ -90,27 +99,33 @@ def curves(cfg: ExperimentConfig) -> list[Curve]:
     return found
 
 
-def plot(found: list[Curve], out: Path) -> Path:
+def plot(found: list[Curve], anchored: list[Curve], out: Path) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (by_step, by_time) = plt.subplots(1, 2, figsize=(12, 4.5))
-    for i, c in enumerate(found):
-        label = f"{c.run.arm} ({c.run.num_demos} demos, seed {c.run.seed})"
-        for ax, x in (
-            (by_step, c.steps),
-            (by_time, [s * (c.core_seconds_per_step or np.nan) / 3600 for s in c.steps]),
-        ):
-            ax.plot(x, c.successes, "o", color=f"C{i}", alpha=0.35, markersize=4)
-            ax.plot(x, smoothed(c.successes), "-", color=f"C{i}", label=label)
+    fig, (by_step, by_time, anchor) = plt.subplots(1, 3, figsize=(17, 4.5))
+    color = {arm: f"C{i}" for i, arm in enumerate(dict.fromkeys(c.run.arm for c in found + anchored))}
+    for ax, c, x in (
+        *((by_step, c, c.steps) for c in found),
+        *((by_time, c, [s * (c.core_seconds_per_step or np.nan) / 3600 for s in c.steps]) for c in found),
+        *((anchor, c, c.steps) for c in anchored),
+    ):
+        ax.plot(x, c.successes, "o", color=color[c.run.arm], alpha=0.35, markersize=4)
+        ax.plot(x, smoothed(c.successes), "-", color=color[c.run.arm], label=c.run.arm)
     by_step.set(
         xlabel="training step", ylabel="validation success (10 episodes; line: smoothed)", ylim=(-0.05, 1.05)
     )
     by_time.set(xlabel="training core-hours (this machine)", ylim=(-0.05, 1.05))
-    by_step.legend(fontsize=8)
-    fig.suptitle(f"calibration: {found[0].run.task}" if found else "calibration")
+    anchor.set(xlabel="training step", ylim=(-0.05, 1.05))
+    for ax, curves_of, name in ((by_step, found, "calibration"), (anchor, anchored, "anchor")):
+        run = curves_of[0].run if curves_of else None
+        if run is None:
+            ax.set_title(f"{name}: none yet")
+            continue
+        ax.set_title(f"{name}: {run.task}, {run.num_demos} demos, seed {run.seed}")
+        ax.legend(fontsize=8)
     fig.tight_layout()
     path = out / "calibration.png"
     fig.savefig(path, dpi=120)
@@ -124,13 +139,18 @@ def main(argv: list[str] | None = None) -> int:
     found = curves(cfg)
     if not found:
         raise SystemExit(f"no validation records of {args.calibration} in {cfg.ledger_dir}")
+    anchored = []
+    if args.anchor:
+        anchored = curves(draccus.parse(ExperimentConfig, config_path=args.anchor, args=[]))
     args.out.mkdir(parents=True, exist_ok=True)
     budgets = {}
     for c in found:
-        budget, rising = budget_from_curve(c.steps, c.successes)
+        others = [a for a in anchored if a.run.arm == c.run.arm]
+        budget, rising = budget_over_curves([(x.steps, x.successes) for x in (c, *others)])
         budgets[c.run.arm] = {
             "budget_steps": budget,
             "still_rising": rising,
+            "calibration_budget_steps": budget_from_curve(c.steps, c.successes)[0],
             "steps": c.steps,
             "validation_success": c.successes,
             "smoothed": smoothed(c.successes),
@@ -138,14 +158,25 @@ def main(argv: list[str] | None = None) -> int:
             "validation_core_seconds": c.validation_seconds,
             "test_core_seconds": c.test_seconds,
             "run_core_minutes_at_budget": c.run_core_minutes(budget),
+            "anchor": [
+                {
+                    "task": a.run.task,
+                    "steps": a.steps,
+                    "validation_success": a.successes,
+                    "smoothed": smoothed(a.successes),
+                    "budget_steps": budget_from_curve(a.steps, a.successes)[0],
+                }
+                for a in others
+            ],
         }
+        anchor_text = "".join(f"; {a['task']} {a['budget_steps']}" for a in budgets[c.run.arm]["anchor"])
         flag = " (still rising: the whole run)" if rising else ""
         cost = c.run_core_minutes(budget)
         cost_text = "" if cost is None else f", one grid run {cost:.0f} core-min"
-        print(f"{c.run.arm:22s} budget {budget:6d} steps{flag}{cost_text}; curve {c.successes}")
+        print(f"{c.run.arm:22s} budget {budget:6d} steps{flag}{cost_text}{anchor_text}; curve {c.successes}")
     rule = {"tolerance": TOLERANCE, "min_steps": MIN_STEPS, "window": WINDOW, "doc": __doc__}
     (args.out / "budgets.json").write_text(json.dumps({"rule": rule, "arms": budgets}, indent=2))
-    print(f"wrote {args.out / 'budgets.json'} and {plot(found, args.out)}")
+    print(f"wrote {args.out / 'budgets.json'} and {plot(found, anchored, args.out)}")
     return 0
 
 
