@@ -6,11 +6,12 @@
 VENV := .venv
 PY := $(VENV)/bin/python
 VENV_06 := .venv-lerobot-0.6
-# on 0.6.1: the policy, env and experiment tests; of the experiment's end-to-end runs, only its
-# LeRobot-facing part (the baselines' lerobot-train / lerobot-eval commands); the bf16 test is ours
-# alone. On the current LeRobot the whole `ci` chain covers that part.
+# on 0.6.1: the policy, env and experiment tests; of the env tests only those through LeRobot
+# (registration, lerobot-eval: the physics, tasks and experts never touch it); of the experiment's
+# end-to-end runs, only its LeRobot-facing part (the baselines' lerobot-train / lerobot-eval
+# commands); the bf16 test is ours alone. On the current LeRobot the whole `ci` chain covers that part.
 E2E := tests/test_experiment.py::test_ci_scale_end_to_end_then_cached tests/test_experiment.py::test_ci_depth_scale_end_to_end
-TESTS_06 := tests/policies tests/envs tests/test_experiment.py $(addprefix --deselect ,$(E2E) \
+TESTS_06 := tests/policies tests/envs/test_lerobot.py tests/test_experiment.py $(addprefix --deselect ,$(E2E) \
 	tests/policies/test_hop_training.py::test_bf16_training_reaches_the_fp32_loss)
 TESTS_CURRENT := --deselect tests/test_experiment.py::test_baseline_commands_train_and_evaluate_on_this_lerobot \
 	$(addprefix --deselect ,$(E2E))
