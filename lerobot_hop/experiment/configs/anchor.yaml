@@ -2,15 +2,16 @@
 # scratch hop arm solves, as the calibration and the grid configure them. Each must pass 80 % before
 # any grasp & lift number of theirs is reported. Like the calibration, it trains long with a
 # checkpoint every 1000 steps, each scored on the validation episodes, and tests the selected one on
-# 20 episodes; the budget rule then reads this curve too (docs/experiments.md#the-anchor). ACT runs
+# 20 episodes; the budget rule then reads this curve too (docs/experiments.md#the-anchor). Both run
 # 6000 steps: at 2000 (its grasp & lift budget) the 128-wide ACT scored 8/20 here, its loss still
-# falling. Diffusion's 1500 steps are the ones its fix was found at (results/diffusion_anchor/).
+# falling; at 6000 it validated 40/50/60/100/90/100 % and its selected checkpoint scored 19/20.
+# (Diffusion's fix was found at 1500 steps, 20/20: results/diffusion_anchor/.)
 scale: anchor
 jobs: 2
 output_dir: outputs/experiment/anchor
 ledger_dir: results/ledger
 release_dir: results/priors
-baseline: {steps: 1500, batch_size: 64, log_freq: 100}
+baseline: {steps: 6000, batch_size: 64, save_freq: 1000, log_freq: 100}
 act_training: {steps: 6000, batch_size: 64, save_freq: 1000, log_freq: 100}
 act: {dim_model: 128, dim_feedforward: 512, chunk_size: 20, n_action_steps: 10}
 eval: {n_episodes: 20, batch_size: 1, render_size: 128, filmed_episodes: 2, validation_episodes: 10}

@@ -12,8 +12,10 @@
 # training config, so their budget is the larger of hop_scratch's (3000) and hop_pretrained's (6000,
 # flagged: its best smoothed score is at its last checkpoint, on a curve flat at 0.8-0.9 from 2000);
 # the calibration's seed-0 hop runs are then this grid's seed-0 cells (same commands, same
-# fingerprints). The baselines' budgets below are placeholders until their curves are in: start no
-# baseline grid run before that.
+# fingerprints). A baseline's budget is the larger the rule gives on its calibration curve and on its
+# anchor curve (open cabinet, anchor.yaml): ACT 5000 (2000 on grasp & lift, 5000 on open cabinet),
+# diffusion 5000 (grasp & lift; its anchor curve is still to run, and no diffusion grid run starts
+# before it has).
 scale: cpu
 jobs: 2
 output_dir: outputs/experiment/cpu
@@ -25,7 +27,8 @@ act: {dim_model: 128, dim_feedforward: 512, chunk_size: 20, n_action_steps: 10}
 corpus: {num_clips: 64, attempts: 16, chunk_size: 4}
 pretrain: {steps: 4000, batch_size: 64, save_freq: 1000, log_freq: 100, lr: 3.0e-4, scheduler: cosine}
 bc: {steps: 6000, batch_size: 64, save_freq: 1000, log_freq: 100, lr: 3.0e-4, scheduler: cosine}
-baseline: {steps: 20000, batch_size: 64, save_freq: 1000, log_freq: 100}
+baseline: {steps: 5000, batch_size: 64, save_freq: 1000, log_freq: 100}
+act_training: {steps: 5000, batch_size: 64, save_freq: 1000, log_freq: 100}
 eval: {n_episodes: 50, batch_size: 1, render_size: 128, filmed_episodes: 2, validation_episodes: 10}
 tasks:
   - task: hop_grasp_lift
