@@ -14,8 +14,7 @@
 # the calibration's seed-0 hop runs are then this grid's seed-0 cells (same commands, same
 # fingerprints). A baseline's budget is the larger the rule gives on its calibration curve and on its
 # anchor curve (open cabinet, anchor.yaml): ACT 5000 (2000 on grasp & lift, 5000 on open cabinet),
-# diffusion 5000 (grasp & lift; its anchor curve is still to run, and no diffusion grid run starts
-# before it has).
+# diffusion 5000 (5000 on grasp & lift, 2000 on open cabinet).
 scale: cpu
 jobs: 2
 output_dir: outputs/experiment/cpu
