@@ -5,10 +5,12 @@
 # 20 episodes; the budget rule then reads this curve too (docs/experiments.md#the-anchor). Both run
 # 6000 steps: at 2000 (its grasp & lift budget) the 128-wide ACT scored 8/20 here, its loss still
 # falling; at 6000 it validated 40/50/60/100/90/100 % and its selected checkpoint scored 19/20.
+# Diffusion validated 80/100/100/100/100/100 % and scored 20/20. Report: results/anchor/.
 # (Diffusion's fix was found at 1500 steps, 20/20: results/diffusion_anchor/.)
 scale: anchor
 jobs: 2
 output_dir: outputs/experiment/anchor
+publish_dir: results/anchor
 ledger_dir: results/ledger
 release_dir: results/priors
 baseline: {steps: 6000, batch_size: 64, save_freq: 1000, log_freq: 100}
