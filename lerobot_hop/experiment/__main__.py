@@ -46,12 +46,19 @@ def main(argv: list[str] | None = None) -> int:
             print(f"[{state}] {unit.name}\n    {shlex.join(unit.command)}")
         return 0
 
+    def published(record: Path) -> list[Path]:
+        """A new test result refreshes the published report, so the committed one never lags it."""
+        if cfg.publish_dir is None or not record.name.startswith("test_"):
+            return []
+        write_report(cfg, ledger, runs)
+        return [cfg.publish_dir]
+
     def record(outcome: Outcome) -> None:
         if outcome.status != "ran":
             return
         drop_unfilmed_videos(outcome.unit)
         if (path := ledger.write(outcome.unit, outcome.seconds)) is not None:
-            keep(cfg, [path, *ledger.released(outcome.unit)], outcome.unit.name)
+            keep(cfg, [path, *ledger.released(outcome.unit), *published(path)], outcome.unit.name)
 
     outcomes = [] if cfg.report_only else run_units(to_run, cfg.jobs, on_finish=record)
     results = write_report(cfg, ledger, runs)
