@@ -286,6 +286,12 @@ def _nominal_points(summary: dict[tuple, dict], task: str, arm: str) -> list[tup
     return sorted((k[2], v) for k, v in summary.items() if k[:2] == (task, arm) and k[3] == "nominal")
 
 
+def _interval_bars(stats: list[dict]) -> np.ndarray:
+    """Error bars from each mean to the ends of its Wilson interval (episodes pooled over seeds)."""
+    bars = [[s["mean"] - s["ci95"][0] for s in stats], [s["ci95"][1] - s["mean"] for s in stats]]
+    return np.clip(np.array(bars), 0.0, None)  # a mean over unequal seeds may sit outside the pooled interval
+
+
 def _plot_success_vs_demos(ax, summary: dict[tuple, dict], task: str) -> None:
     demo_counts = sorted({k[2] for k in summary if k[0] == task})
     extent = max(demo_counts) - min(demo_counts) or max(demo_counts)
@@ -295,15 +301,15 @@ def _plot_success_vs_demos(ax, summary: dict[tuple, dict], task: str) -> None:
         points = _nominal_points(summary, task, arm)
         if points:
             means = [p[1]["mean"] for p in points]
-            stds = [p[1]["std"] for p in points]
             style = "--" if arm in DEPTH_ARMS else "-"
             x = [p[0] + (i - (len(drawn) - 1) / 2) * spread for p in points]
             seeds = "/".join(str(p[1]["seeds"]) for p in points)
             label = f"{arm} (seeds: {seeds})"
-            ax.errorbar(x, means, yerr=stds, fmt=style, marker="o", capsize=4, label=label)
+            yerr = _interval_bars([p[1] for p in points])
+            ax.errorbar(x, means, yerr=yerr, fmt=style, marker="o", capsize=4, label=label)
     ax.set_xticks(demo_counts)
     ax.set_xlim(min(demo_counts) - 0.15 * extent, max(demo_counts) + 0.15 * extent)
-    ax.set(title=task, xlabel="demos", ylabel="success rate (nominal)", ylim=(-0.05, 1.05))
+    ax.set(title=task, xlabel="demos", ylabel="success rate (nominal; bars: Wilson 95 %)", ylim=(-0.05, 1.05))
     ax.legend(fontsize=7)
 
 
@@ -315,15 +321,16 @@ def _plot_conditions(ax, summary: dict[tuple, dict], task: str) -> None:
     for i, condition in enumerate(conditions):
         stats = [summary.get((task, a, demos, condition)) for a in arms]
         means = [s["mean"] if s else 0.0 for s in stats]
-        stds = [s["std"] if s else 0.0 for s in stats]
         x = np.arange(len(arms)) + i * width
-        ax.bar(x, means, width, yerr=stds, capsize=3, label=condition)
-        for xi, mean, stat in zip(x, means, stats, strict=True):
-            if stat:  # how many seeds the bar averages
-                ax.text(xi, mean + 0.02, f"n={stat['seeds']}", ha="center", fontsize=6)
+        yerr = _interval_bars([s or {"mean": 0.0, "ci95": (0.0, 0.0)} for s in stats])
+        ax.bar(x, means, width, yerr=yerr, capsize=3, label=condition)
+        for xi, stat in zip(x, stats, strict=True):
+            if stat:  # seeds x episodes behind the bar
+                per_seed = stat["episodes"] // stat["seeds"]
+                ax.text(xi, stat["ci95"][1] + 0.02, f"{stat['seeds']}×{per_seed}", ha="center", fontsize=6)
     ax.set_xticks(np.arange(len(arms)) + width * (len(conditions) - 1) / 2, arms, rotation=20, fontsize=8)
-    ax.set(title=f"{task}, {demos} demos", ylabel="success rate", ylim=(0, 1.05))
-    ax.legend(fontsize=8)
+    ax.set(title=f"{task}, {demos} demos", ylabel="success rate (bars: Wilson 95 %)", ylim=(0, 1.2))
+    ax.legend(fontsize=8, loc="upper center", ncol=len(conditions))
 
 
 def _plot_success_vs_steps(ax, validation: list[dict], task: str, demos: int) -> None:
@@ -344,7 +351,7 @@ def _plot_success_vs_steps(ax, validation: list[dict], task: str, demos: int) ->
             "--" if arm in DEPTH_ARMS else "-",
             marker="o",
             markersize=3,
-            label=f"{arm} ({seeds} seeds)",
+            label=f"{arm} ({seeds} seed{'s' if seeds > 1 else ''})",
         )
         ax.fill_between(
             steps, [min(r) for r in rates], [max(r) for r in rates], color=line[0].get_color(), alpha=0.15
