@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
 import threading
@@ -140,6 +142,32 @@ def test_a_unit_whose_other_process_died_is_taken_over(tmp_path):
     elsewhere.close()  # that process was killed: its lock is gone, its leftovers stay
     assert run_unit(unit).status == "ran"
     assert (unit.workdir / "times").exists()
+
+
+# a runner of one long unit, as `python -m lerobot_hop.experiment` runs the grid
+RUNNER = """
+import sys, pathlib
+from lerobot_hop.experiment.units import Unit, run_units
+out = pathlib.Path(sys.argv[1])
+child = "import os, pathlib, sys, time; pathlib.Path(sys.argv[1]).write_text(str(os.getpid()));"
+child += " time.sleep(600)"
+run_units([Unit("train", [sys.executable, "-c", child, str(out.parent / "pid")], out)])
+"""
+
+
+def test_a_terminated_runner_stops_its_units_and_leaves_them_unfinished(tmp_path):
+    unit_dir = tmp_path / "train"
+    runner = subprocess.Popen([sys.executable, "-c", RUNNER, str(unit_dir)])
+    pid_file = tmp_path / "pid"
+    deadline = time.monotonic() + 60
+    while not pid_file.exists() or not pid_file.read_text():
+        assert runner.poll() is None and time.monotonic() < deadline, "the unit never started"
+        time.sleep(0.1)
+    runner.send_signal(signal.SIGTERM)  # what `kill <runner>` or a session's end sends
+    assert runner.wait(60) != 0
+    with pytest.raises(ProcessLookupError):  # the unit did not outlive its runner, orphaned
+        os.kill(int(pid_file.read_text()), 0)
+    assert not (unit_dir / "unit_done.json").exists()
 
 
 def flag(command: list[str], name: str) -> str:

@@ -14,9 +14,12 @@ import json
 import os
 import shlex
 import shutil
+import signal
 import subprocess
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
@@ -153,6 +156,36 @@ def run_unit(unit: Unit) -> Outcome:
     return finish_unit(started)
 
 
+def stop(running: Running, grace_s: float = 30.0) -> None:
+    """End a unit's process (terminate, then kill after `grace_s`); it stays unfinished, so rerun."""
+    if running.process.poll() is None:
+        running.process.terminate()
+        try:
+            running.process.wait(grace_s)
+        except subprocess.TimeoutExpired:
+            running.process.kill()
+            running.process.wait()
+    running.lock.close()
+    console.print(f"[yellow]stopped {running.unit.name}[/] (it resumes or reruns next time)")
+
+
+@contextmanager
+def sigterm_exits() -> Iterator[None]:
+    """Within this block SIGTERM raises SystemExit, so `kill <runner>` unwinds like Ctrl-C does."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def exit_on_sigterm(signum: int, frame: object) -> None:
+        raise SystemExit(128 + signum)
+
+    previous = signal.signal(signal.SIGTERM, exit_on_sigterm)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def run_units(
     units: list[Unit], jobs: int = 1, on_finish: Callable[[Outcome], None] | None = None
 ) -> list[Outcome]:
@@ -162,7 +195,9 @@ def run_units(
     small CPU, two processes each using every core slow each other down many times over. A unit
     another process is running (a part of the same grid started separately) is waited for, not
     cleared, and taken over if that process dies. `on_finish` sees each unit that ran here as soon
-    as it ends (the ledger records it). Returns what happened to each unit, in order.
+    as it ends (the ledger records it). Interrupted (Ctrl-C, SIGTERM), it stops the units it
+    runs before it exits: none goes on unlocked, where a second runner could start it again.
+    Returns what happened to each unit, in order.
     """
     env = {}
     if jobs > 1 and "OMP_NUM_THREADS" not in os.environ:
@@ -171,7 +206,7 @@ def run_units(
     outcomes: dict[Path, Outcome] = {}
     pending, running, waiting_on = list(units), [], set()
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, console=console, transient=False) as progress:
+    with sigterm_exits(), Progress(*columns, console=console, transient=False) as progress:
         task_id = progress.add_task("experiment", total=len(units))
 
         def settle(outcome: Outcome) -> None:
@@ -180,34 +215,39 @@ def run_units(
             outcomes[outcome.unit.workdir] = outcome
             progress.advance(task_id)
 
-        while pending or running:
-            for job in [job for job in running if job.process.poll() is not None]:
-                running.remove(job)
-                outcome = finish_unit(job)
-                if on_finish is not None:
-                    on_finish(outcome)
-                settle(outcome)
-            unresolved = {unit.workdir for unit in pending} | {job.unit.workdir for job in running}
-            for unit in list(pending):
-                inputs_to_come = any(n.workdir in unresolved and not n.done.exists() for n in unit.needs)
-                if inputs_to_come or (len(running) >= jobs and not unit.done.exists()):
-                    continue
-                started = start_unit(unit, env)
-                if isinstance(started, Running):
-                    running.append(started)
-                elif started.status == "busy":
-                    if unit.name not in waiting_on:
-                        console.print(f"[dim]waiting: {unit.name} runs in another process[/]")
-                        waiting_on.add(unit.name)
-                    continue
-                else:
-                    settle(started)
-                    unresolved.discard(unit.workdir)
-                pending.remove(unit)
-            if running:
-                lines = [f"{job.unit.name}: {last_line(job.unit.log)[:60]}" for job in running]
-                progress.update(task_id, description=" | ".join(lines))
-            if pending or running:
-                time.sleep(1.0)
+        try:
+            while pending or running:
+                for job in [job for job in running if job.process.poll() is not None]:
+                    running.remove(job)
+                    outcome = finish_unit(job)
+                    if on_finish is not None:
+                        on_finish(outcome)
+                    settle(outcome)
+                unresolved = {unit.workdir for unit in pending} | {job.unit.workdir for job in running}
+                for unit in list(pending):
+                    inputs_to_come = any(n.workdir in unresolved and not n.done.exists() for n in unit.needs)
+                    if inputs_to_come or (len(running) >= jobs and not unit.done.exists()):
+                        continue
+                    started = start_unit(unit, env)
+                    if isinstance(started, Running):
+                        running.append(started)
+                    elif started.status == "busy":
+                        if unit.name not in waiting_on:
+                            console.print(f"[dim]waiting: {unit.name} runs in another process[/]")
+                            waiting_on.add(unit.name)
+                        continue
+                    else:
+                        settle(started)
+                        unresolved.discard(unit.workdir)
+                    pending.remove(unit)
+                if running:
+                    lines = [f"{job.unit.name}: {last_line(job.unit.log)[:60]}" for job in running]
+                    progress.update(task_id, description=" | ".join(lines))
+                if pending or running:
+                    time.sleep(1.0)
+        except BaseException:
+            for job in running:
+                stop(job)
+            raise
         progress.update(task_id, description="experiment")
     return [outcomes[unit.workdir] for unit in units]
