@@ -47,11 +47,17 @@ def observation_of(arm: str) -> str:
 
 @dataclass
 class CorpusConfig:
-    """The pretraining corpus: synthetic clips retargeted by `hop-retarget`."""
+    """The pretraining corpus: synthetic clips retargeted by `hop-retarget`.
+
+    init_pose and init_smoothness (`RandomizationConfig`, `OptimizerConfig`) decide in which
+    inverse-kinematics branch the corpus's arm works, so the corpus command states them and they are
+    part of its fingerprint (and of every prior's trained on it)."""
 
     num_clips: int = 16
     attempts: int = 4
     chunk_size: int = 2
+    init_pose: str = "ready"
+    init_smoothness: float = 1e-3
 
 
 @dataclass

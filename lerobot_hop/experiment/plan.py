@@ -152,7 +152,8 @@ def corpus_unit(cfg: ExperimentConfig, depth: bool = False) -> Unit:
         sys.executable, "-m", "lerobot_hop.retarget.run", "--clips.source=synthetic",
         f"--clips.num={cfg.corpus.num_clips}", f"--attempts={cfg.corpus.attempts}",
         f"--chunk_size={cfg.corpus.chunk_size}", f"--output_dir={out}",
-        f"--repo_id={corpus_repo_id(depth)}",
+        f"--repo_id={corpus_repo_id(depth)}", f"--retarget.randomization.init_pose={cfg.corpus.init_pose}",
+        f"--retarget.optimizer.init_smoothness={cfg.corpus.init_smoothness}",
     ]  # fmt: skip
     if depth:
         command.append("--retarget.depth=true")

@@ -2,9 +2,10 @@
 
 The targets of Eq. 1 are the mapping's (`mapping.py`), with the fingertips moved onto the object
 while the human touches it (the contact term, `contact.py`) and kept clear of the table.
-Step 0 solves the first frame from the randomised initial joint state without the smoothness term
-(restarts from different initial states land in different inverse-kinematics branches) and places
-the robot there at rest. Each later step k solves Eq. 1 with φ = the simulated joint state after
+Step 0 solves the first frame from the randomised initial joint state, first anchored to it (Eq. 1
+with φ = that state), then without the smoothness term (restarts from different initial states
+land in nearby inverse-kinematics solutions, in the initial state's branch), and places the robot
+there at rest. Each later step k solves Eq. 1 with φ = the simulated joint state after
 step k-1, executes the solution for one control step and measures how far the simulated keypoints
 are from the targets and where the fingertips are relative to the object. An attempt is pruned at
 the first step that touches a forbidden geom or misses a target by more than its limit (with
@@ -224,9 +225,10 @@ class ClipRetargeter:
             depths=np.zeros((n, len(ROBOT_TIPS))),
             evaluations=opt.evaluations,
         )
-        action = solution = previous = opt.solve(
-            targets[0], setup.q_init, setup.q_init, smoothness=0.0, initial=True
-        )
+        start, anchor = setup.q_init, cfg.optimizer.init_smoothness
+        if anchor > 0:
+            start = opt.solve(targets[0], start, start, smoothness=anchor, initial=True)
+        action = solution = previous = opt.solve(targets[0], start, start, smoothness=0.0, initial=True)
         scene.reset(action, setup.table_xy, setup.table_yaw, poses[0])
         touched = scene.forbidden_contacts()
         floor = cfg.prune.min_contact_preserved

@@ -42,7 +42,10 @@ SOLVERS = ("lm", "nlopt")
 class OptimizerConfig:
     """λ is per rad² against ½ Σ w ‖·‖² in m²: λ = 1e-3 trades 1 cm² of weighted error against
     (0.22 rad)² of joint motion per step. `init_*` govern the first frame, solved from the
-    randomised initial joint state without the smoothness term.
+    randomised initial joint state in two stages: with `init_smoothness` as λ toward that state
+    (so the solution stays in the initial state's inverse-kinematics branch instead of jumping, in
+    near-undamped Gauss-Newton steps, to any branch, often at joint limits or ±2π), then with no
+    smoothness term from there (0: the second stage alone, from the initial state).
 
     lm: stop after `max_iterations` steps, when the Gauss-Newton model predicts (before a trial
     point is evaluated) or a step achieves a decrease below `ftol_rel` of the objective, or when a
@@ -55,6 +58,7 @@ class OptimizerConfig:
 
     solver: str = "lm"
     smoothness: float = 1e-3  # λ
+    init_smoothness: float = 1e-3
     ftol_rel: float = 1e-5
     xtol_abs: float = 1e-6
     max_iterations: int = 20

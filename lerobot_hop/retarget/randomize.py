@@ -10,14 +10,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lerobot_hop.robot import ARM_JOINTS, home_qpos, joint_limits
+from lerobot_hop.robot import ARM_JOINTS, home_qpos, joint_limits, ready_qpos
+
+INIT_POSES = {"ready": ready_qpos, "home": home_qpos}
 
 
 @dataclass
 class RandomizationConfig:
     """Uniform ranges (±) around the nominal setup. The clip is placed by a yaw about the vertical
     through the object's first position plus an x-y shift; the table moves on its own, so the same
-    motion meets the table edge at different places."""
+    motion meets the table edge at different places.
+
+    init_pose: the joint state the initial states are drawn around: "ready", the tasks' start
+    keyframe (so the corpus's arm works in the tasks' inverse-kinematics branch: wrist joint 5 near
+    π), or "home" (the xArm's, wrist joint 5 at 0; its solutions sit in other branches)."""
 
     table_xy: float = 0.05
     table_yaw: float = 0.1
@@ -25,6 +31,11 @@ class RandomizationConfig:
     placement_yaw: float = 0.2
     init_arm_noise: float = 0.3
     init_hand_noise: float = 0.1
+    init_pose: str = "ready"
+
+    def __post_init__(self) -> None:
+        if self.init_pose not in INIT_POSES:
+            raise ValueError(f"init_pose must be one of {sorted(INIT_POSES)}, got {self.init_pose!r}")
 
 
 @dataclass
@@ -68,8 +79,9 @@ def sample_setup(
     placement = np.eye(4)
     placement[:2, :2] = [[c, -s], [s, c]]
     placement[:2, 3] = pivot_xy - placement[:2, :2] @ pivot_xy + shift
-    noise = np.full(len(home_qpos()), config.init_hand_noise)
+    pose = INIT_POSES[config.init_pose]()
+    noise = np.full(len(pose), config.init_hand_noise)
     noise[: len(ARM_JOINTS)] = config.init_arm_noise
     limits = joint_limits()
-    q_init = np.clip(home_qpos() + rng.uniform(-noise, noise), limits[:, 0], limits[:, 1])
+    q_init = np.clip(pose + rng.uniform(-noise, noise), limits[:, 0], limits[:, 1])
     return AttemptSetup(seed, table, table_yaw, placement, q_init)

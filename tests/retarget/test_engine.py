@@ -9,14 +9,21 @@ from retarget_motion import motion_clip, robot_motion
 from lerobot_hop.retarget.attempt import ClipRetargeter, PruneConfig, RetargetConfig, prepare_clip
 from lerobot_hop.retarget.mapping import HandMapping, MappingConfig, robot_hand_weights
 from lerobot_hop.retarget.optimizer import KeypointObjective, OptimizerConfig
-from lerobot_hop.retarget.randomize import attempt_seed
+from lerobot_hop.retarget.randomize import RandomizationConfig, attempt_seed
 from lerobot_hop.retarget.sim import SimConfig
 from lerobot_hop.robot import Box, home_qpos
 
-# Known-answer clips are made at 20 Hz from robot motion: replay them at their own speed, with
-# the mapping whose targets are then exactly the robot's keypoints (see retarget_motion).
+# Known-answer clips are made at 20 Hz from robot motion that starts at the home pose: replay them at
+# their own speed, from initial states around that pose (already the answer's branch, so the first
+# frame is solved freely), with the mapping whose targets are then exactly the robot's keypoints
+# (see retarget_motion).
 ROBOT_HAND = MappingConfig(fingertips="robot_hand", weights=robot_hand_weights(), forearm_weight=0.0)
-CONFIG = RetargetConfig(time_scale=1.0, mapping=ROBOT_HAND)
+CONFIG = RetargetConfig(
+    time_scale=1.0,
+    mapping=ROBOT_HAND,
+    randomization=RandomizationConfig(init_pose="home"),
+    optimizer=OptimizerConfig(init_smoothness=0.0),
+)
 
 
 def run_attempts(clip, config=CONFIG, n=1, seed=0):
@@ -57,7 +64,8 @@ def test_smoothness_term_lowers_jerk():
     raw = replace(CONFIG, mapping=replace(ROBOT_HAND, smoothing=0.0))  # let the keypoint noise through
     jerks = {}
     for lam in (0.0, OptimizerConfig().smoothness):
-        config = replace(raw, optimizer=OptimizerConfig(smoothness=lam), prune=PruneConfig(max_error=1.0))
+        optimizer = replace(raw.optimizer, smoothness=lam)
+        config = replace(raw, optimizer=optimizer, prune=PruneConfig(max_error=1.0))
         (result,) = run_attempts(clip, config)
         jerks[lam] = jerk(result.states)
     assert jerks[OptimizerConfig().smoothness] < 0.7 * jerks[0.0], jerks
@@ -100,3 +108,31 @@ def test_every_attempt_records_metrics(early_stop):
         assert {"seed", "reason", "fail_step", "max_error", "table_x", "placement_yaw"} <= set(m)
         assert m["steps_simulated"] == (m["fail_step"] + 1 if early_stop else m["num_frames"])
     assert results[0].metrics["seed"] != results[1].metrics["seed"]
+
+
+def arm_statistics(config: RetargetConfig) -> tuple[float, float]:
+    """Over synthetic clips' kept attempts: the largest first-frame arm move away from the initial
+    state (rad), and the share of frames with an arm joint within 0.1 rad of a limit."""
+    from lerobot_hop.retarget.clips import ClipRef
+    from lerobot_hop.robot import joint_limits
+
+    lo, hi = joint_limits()[:7].T
+    first_moves, frames = [], []
+    for index in range(4):
+        retargeter = ClipRetargeter(prepare_clip(ClipRef("synthetic", index, "0").load(), config), config)
+        for attempt in range(4):
+            setup = retargeter.setup(attempt_seed(0, index, attempt))
+            arm = retargeter.run(setup).states
+            if arm is not None:
+                first_moves.append(np.abs(arm[0, :7] - setup.q_init[:7]).max())
+                frames.append(((arm[:, :7] - lo < 0.1) | (hi - arm[:, :7] < 0.1)).any(axis=1))
+    assert len(frames) >= 8, "most attempts on the synthetic clips are kept"
+    return max(first_moves), float(np.concatenate(frames).mean())
+
+
+def test_the_first_frame_stays_in_the_initial_states_branch():
+    # the corpus's arm must work where the tasks' does: a first-frame solve that jumps to any
+    # inverse-kinematics branch left most retargeted frames at joint limits or ±2π
+    first_move, near_limits = arm_statistics(RetargetConfig())
+    assert first_move < 3.0
+    assert near_limits < 0.05
