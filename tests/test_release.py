@@ -9,6 +9,7 @@ import os
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from lerobot_hop.experiment.__main__ import parse
@@ -26,6 +27,20 @@ def test_the_release_is_small_and_documented():
     card = (RELEASE / "README.md").read_text()
     assert "lerobot-train --policy.path=results/priors/hop" in card
     assert json.loads((RELEASE / "ledger.json").read_text())["fingerprint"] in card
+
+
+def test_the_releases_arm_worked_away_from_its_joint_limits():
+    """Its corpus's arm medians are off the limits (the first corpus's sat at them and at ±2π), and
+    its card shows where the arm worked."""
+    from safetensors.numpy import load_file
+
+    from lerobot_hop.robot import ARM_JOINTS, joint_limits
+
+    assert "## Where its arm worked" in (RELEASE / "README.md").read_text()
+    (stats,) = RELEASE.glob("policy_preprocessor_step_*_normalizer_processor.safetensors")
+    median = load_file(stats)["observation.state.q50"][: len(ARM_JOINTS)]
+    lo, hi = joint_limits()[: len(ARM_JOINTS)].T
+    assert (np.minimum(median - lo, hi - median) > 0.1).all(), median
 
 
 @pytest.mark.parametrize("scale", ["calibration", "cpu"])

@@ -454,4 +454,36 @@ def model_card(folder: Path, record: dict, record_path: Path, corpus: dict | Non
             f"- kept tracking error: median {error.get('median') or 0:.4f} m, "
             f"p95 {error.get('p95') or 0:.4f} m",
         ]
+    lines += arm_coverage(folder)
     return "\n".join(lines) + "\n"
+
+
+def arm_coverage(folder: Path) -> list[str]:
+    """The model card's table of where the prior's arm worked: its training data's arm joints
+    (10th/50th/90th percentiles of `observation.state`, from the normaliser's statistics) beside the
+    joint limits. A prior whose corpus sits at limits or in another inverse-kinematics branch than
+    the tasks' knows arm motion the tasks never use."""
+    from safetensors.numpy import load_file
+
+    from lerobot_hop.robot import ARM_JOINTS, joint_limits
+
+    stats = next(folder.glob("policy_preprocessor_step_*_normalizer_processor.safetensors"), None)
+    keys = [f"observation.state.{q}" for q in ("q10", "q50", "q90")]
+    values = load_file(stats) if stats else {}
+    if not all(k in values for k in keys):
+        return []
+    limits = joint_limits()
+    rows = [
+        f"| {name} | " + " | ".join(f"{values[k][j]:.2f}" for k in keys) + f" | {lo:.2f} … {hi:.2f} |"
+        for j, (name, (lo, hi)) in enumerate(zip(ARM_JOINTS, limits[: len(ARM_JOINTS)], strict=True))
+    ]
+    return [
+        "",
+        "## Where its arm worked",
+        "",
+        "The training data's arm joints (rad; compare a task's demos before finetuning on them):",
+        "",
+        "| joint | p10 | median | p90 | limits |",
+        "|---|---|---|---|---|",
+        *rows,
+    ]
