@@ -29,18 +29,21 @@ def test_the_release_is_small_and_documented():
     assert json.loads((RELEASE / "ledger.json").read_text())["fingerprint"] in card
 
 
-def test_the_releases_arm_worked_away_from_its_joint_limits():
-    """Its corpus's arm medians are off the limits (the first corpus's sat at them and at ±2π), and
-    its card shows where the arm worked."""
+def test_the_releases_arm_worked_where_the_tasks_start():
+    """Its corpus's arm joints centre within 1 rad of the tasks' ready keyframe and spread less than
+    2 rad (the first corpus's wrist worked around -0.9 rad, the tasks' around π, and its arm spread
+    over ±2π), and its card shows where the arm worked."""
     from safetensors.numpy import load_file
 
-    from lerobot_hop.robot import ARM_JOINTS, joint_limits
+    from lerobot_hop.robot import ARM_JOINTS, ready_qpos
 
     assert "## Where its arm worked" in (RELEASE / "README.md").read_text()
     (stats,) = RELEASE.glob("policy_preprocessor_step_*_normalizer_processor.safetensors")
-    median = load_file(stats)["observation.state.q50"][: len(ARM_JOINTS)]
-    lo, hi = joint_limits()[: len(ARM_JOINTS)].T
-    assert (np.minimum(median - lo, hi - median) > 0.1).all(), median
+    stats = load_file(stats)
+    arm = slice(0, len(ARM_JOINTS))
+    mean, std = stats["observation.state.mean"][arm], stats["observation.state.std"][arm]
+    assert (np.abs(mean - ready_qpos()[arm]) < 1.0).all(), mean
+    assert (std < 2.0).all(), std
 
 
 @pytest.mark.parametrize("scale", ["calibration", "cpu"])

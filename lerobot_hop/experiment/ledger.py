@@ -459,23 +459,24 @@ def model_card(folder: Path, record: dict, record_path: Path, corpus: dict | Non
 
 
 def arm_coverage(folder: Path) -> list[str]:
-    """The model card's table of where the prior's arm worked: its training data's arm joints
-    (10th/50th/90th percentiles of `observation.state`, from the normaliser's statistics) beside the
-    joint limits. A prior whose corpus sits at limits or in another inverse-kinematics branch than
-    the tasks' knows arm motion the tasks never use."""
+    """The model card's table of where the prior's arm worked: its training data's arm joints (mean,
+    std, range of `observation.state`, from the normaliser's statistics; not LeRobot's aggregated
+    quantiles, which bound the episodes' quantiles rather than estimate the data's) beside the
+    limits. A prior whose corpus works in another inverse-kinematics branch than the tasks' knows
+    arm motion the tasks never use."""
     from safetensors.numpy import load_file
 
     from lerobot_hop.robot import ARM_JOINTS, joint_limits
 
     stats = next(folder.glob("policy_preprocessor_step_*_normalizer_processor.safetensors"), None)
-    keys = [f"observation.state.{q}" for q in ("q10", "q50", "q90")]
+    keys = [f"observation.state.{name}" for name in ("mean", "std", "min", "max")]
     values = load_file(stats) if stats else {}
     if not all(k in values for k in keys):
         return []
-    limits = joint_limits()
+    limits = joint_limits()[: len(ARM_JOINTS)]
     rows = [
         f"| {name} | " + " | ".join(f"{values[k][j]:.2f}" for k in keys) + f" | {lo:.2f} … {hi:.2f} |"
-        for j, (name, (lo, hi)) in enumerate(zip(ARM_JOINTS, limits[: len(ARM_JOINTS)], strict=True))
+        for j, (name, (lo, hi)) in enumerate(zip(ARM_JOINTS, limits, strict=True))
     ]
     return [
         "",
@@ -483,7 +484,7 @@ def arm_coverage(folder: Path) -> list[str]:
         "",
         "The training data's arm joints (rad; compare a task's demos before finetuning on them):",
         "",
-        "| joint | p10 | median | p90 | limits |",
-        "|---|---|---|---|---|",
+        "| joint | mean | std | min | max | limits |",
+        "|---|---|---|---|---|---|",
         *rows,
     ]
