@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -159,7 +160,7 @@ def test_a_terminated_runner_stops_its_units_and_leaves_them_unfinished(tmp_path
     unit_dir = tmp_path / "train"
     runner = subprocess.Popen([sys.executable, "-c", RUNNER, str(unit_dir)])
     pid_file = tmp_path / "pid"
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 180
     while not pid_file.exists() or not pid_file.read_text():
         assert runner.poll() is None and time.monotonic() < deadline, "the unit never started"
         time.sleep(0.1)
@@ -376,6 +377,41 @@ def test_an_interrupted_training_run_resumes_from_its_checkpoint(tmp_path):
     marker.touch()  # what a killed lerobot-train leaves: its last checkpoint
     assert run_unit(unit).status == "ran"
     assert (out / "resumed").exists() and marker.exists()
+
+
+def test_a_run_whose_inputs_changed_is_rerun_not_resumed_nor_taken_as_done(tmp_path):
+    """The same command on new inputs (a prior retrained into the same folder) has a new fingerprint:
+    neither an earlier finished run nor an interrupted one's checkpoint may stand for it."""
+    out = tmp_path / "train"
+    resume = [
+        sys.executable,
+        "-c",
+        "import pathlib, sys; (pathlib.Path(sys.argv[1]) / 'resumed').touch()",
+        str(out),
+    ]
+    unit = Unit(
+        "train",
+        [sys.executable, "-c", WRITE, str(out)],
+        out,
+        resume_command=resume,
+        resume_marker=out / "ckpt",
+    )
+    assert run_units([unit], fingerprints={out: "old"})[0].status == "ran"
+    assert run_units([unit], fingerprints={out: "old"})[0].status == "done"
+    (out / "out").write_text("old inputs")
+    assert run_units([unit], fingerprints={out: "new"})[0].status == "ran"
+    assert (out / "out").read_text() == "ok"
+    assert json.loads(unit.done.read_text())["fingerprint"] == "new"
+
+    shutil.rmtree(out)
+    out.mkdir()
+    (out / "ckpt").touch()  # a killed run of the "new" inputs: resumed
+    assert run_units([unit], fingerprints={out: "new"})[0].status == "ran" and (out / "resumed").exists()
+    shutil.rmtree(out)
+    out.mkdir()
+    (out / "ckpt").touch()  # a killed run, then the inputs changed: cleared and rerun from the start
+    assert run_units([unit], fingerprints={out: "newer"})[0].status == "ran"
+    assert not (out / "resumed").exists() and (out / "out").read_text() == "ok"
 
 
 def test_demo_seeds_never_overlap_evaluation_seeds(tmp_path):

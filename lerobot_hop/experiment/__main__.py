@@ -60,7 +60,9 @@ def main(argv: list[str] | None = None) -> int:
         if (path := ledger.write(outcome.unit, outcome.seconds)) is not None:
             keep(cfg, [path, *ledger.released(outcome.unit), *published(path)], outcome.unit.name)
 
-    outcomes = [] if cfg.report_only else run_units(to_run, cfg.jobs, on_finish=record)
+    outcomes = []
+    if not cfg.report_only:
+        outcomes = run_units(to_run, cfg.jobs, on_finish=record, fingerprints=ledger.fingerprint)
     results = write_report(cfg, ledger, runs)
     failed = [o for o in outcomes if o.status in ("failed", "blocked")]
     console.rule("[bold]results")

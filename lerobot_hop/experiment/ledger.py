@@ -338,14 +338,15 @@ class Ledger:
         return to_run, covered
 
     def _rewired(self, unit: Unit) -> Unit:
-        """`unit` reading the ledger's copy of a checkpoint whose producer's output is gone."""
+        """`unit` reading the ledger's copy of a checkpoint whose producer's output is gone (or is an
+        earlier run's, on other inputs)."""
         command, needs = list(unit.command), []
         for need in unit.needs:
             result = self.results.get(need.workdir)
             if (
                 result is not None
                 and result.checkpoint is not None
-                and not result.checkpoint.exists()
+                and (not result.checkpoint.exists() or not need.finished(self.fingerprint[need.workdir]))
                 and self.has(need)
                 and self._checkpoint_ready(result)
             ):
@@ -358,13 +359,17 @@ class Ledger:
         return replace(unit, command=command, needs=tuple(needs))
 
     def sync(self, units: list[Unit]) -> list[Path]:
-        """Record every result finished here (`unit_done.json`, same command) that has no record yet."""
+        """Record every result finished here (`unit_done.json`, same command and fingerprint) that has
+        no record yet."""
         written = []
         for unit in units:
             if unit.workdir in self.results and unit.done.exists() and not self.has(unit):
                 done = json.loads(unit.done.read_text())
                 if done.get("command") != unit.command:
                     console.print(f"[yellow]not recorded: {unit.name} ran another command[/]")
+                    continue
+                if done.get("fingerprint", self.fingerprint[unit.workdir]) != self.fingerprint[unit.workdir]:
+                    console.print(f"[yellow]not recorded: {unit.name} ran on other inputs[/]")
                     continue
                 written.append(self.write(unit, done.get("seconds")))
         return [p for p in written if p]

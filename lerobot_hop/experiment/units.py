@@ -53,6 +53,20 @@ class Unit:
         """Written by the runner once the command has succeeded: the only proof of completion."""
         return self.workdir / "unit_done.json"
 
+    @property
+    def started(self) -> Path:
+        """The fingerprint of the run in `workdir` (beside it: lerobot-train refuses a non-empty
+        output dir), so a killed run is resumed only if its inputs are still the same."""
+        return self.workdir.parent / f".{self.workdir.name}.fingerprint"
+
+    def finished(self, fingerprint: str | None = None) -> bool:
+        """Done, and (given the unit's fingerprint, `ledger.fingerprints`) done with these inputs: a
+        command's text can stay the same while what it reads changes (a retrained prior in the same
+        folder), and such a result is not this unit's."""
+        if not self.done.exists():
+            return False
+        return fingerprint is None or json.loads(self.done.read_text()).get("fingerprint") == fingerprint
+
 
 @dataclass
 class Outcome:
@@ -91,12 +105,18 @@ class Running:
     process: subprocess.Popen
     lock: IO
     threads: str | None = None  # the unit's OMP_NUM_THREADS (None: torch's default)
+    fingerprint: str | None = None
     started: float = field(default_factory=time.perf_counter)
 
 
-def start_unit(unit: Unit, env: dict[str, str] | None = None) -> Outcome | Running:
-    """Start `unit` (an Outcome instead when it is done, blocked, or running in another process)."""
-    if unit.done.exists():
+def start_unit(
+    unit: Unit, env: dict[str, str] | None = None, fingerprint: str | None = None
+) -> Outcome | Running:
+    """Start `unit` (an Outcome instead when it is done, blocked, or running in another process).
+
+    With its `fingerprint`, what an earlier run with other inputs left (done or interrupted) is
+    cleared and rerun, never taken as this unit's result nor resumed."""
+    if unit.finished(fingerprint):
         return Outcome(unit, "done")
     missing = [need.name for need in unit.needs if not need.done.exists()]
     if missing:
@@ -104,17 +124,22 @@ def start_unit(unit: Unit, env: dict[str, str] | None = None) -> Outcome | Runni
     lock = claim(unit)
     if lock is None:
         return Outcome(unit, "busy", detail="running in another process")
-    if unit.done.exists():  # the other process finished it just before we took the lock
+    if unit.finished(fingerprint):  # the other process finished it just before we took the lock
         lock.close()
         return Outcome(unit, "done")
     command, log_mode = unit.command, "w"
-    if unit.workdir.exists() and not unit.resumes:
-        if unit.resume_command and unit.resume_marker is not None and unit.resume_marker.exists():
+    same_inputs = fingerprint is None or (unit.started.exists() and unit.started.read_text() == fingerprint)
+    if unit.workdir.exists() and (not unit.resumes or not same_inputs):
+        resumable = unit.resume_command and unit.resume_marker is not None and unit.resume_marker.exists()
+        if resumable and same_inputs and not unit.done.exists():
             console.print(f"[yellow]resuming an interrupted run: {unit.workdir}[/]")
             command, log_mode = unit.resume_command, "a"
         else:
-            console.print(f"[yellow]clearing an interrupted run: {unit.workdir}[/]")
+            why = "interrupted" if same_inputs else "earlier inputs'"
+            console.print(f"[yellow]clearing an {why} run: {unit.workdir}[/]")
             shutil.rmtree(unit.workdir)
+    if fingerprint is not None:
+        unit.started.write_text(fingerprint)
     console.print(f"[bold]{unit.name}[/]\n[dim]$ {shlex.join(command)}[/]")
     with unit.log.open(log_mode) as log:
         if log_mode == "a":
@@ -123,7 +148,7 @@ def start_unit(unit: Unit, env: dict[str, str] | None = None) -> Outcome | Runni
         log.flush()
         env = {**os.environ, **(env or {}), **unit.env}
         process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env)
-    return Running(unit, process, lock, threads=env.get("OMP_NUM_THREADS"))
+    return Running(unit, process, lock, threads=env.get("OMP_NUM_THREADS"), fingerprint=fingerprint)
 
 
 def finish_unit(running: Running) -> Outcome:
@@ -139,6 +164,7 @@ def finish_unit(running: Running) -> Outcome:
             "seconds": seconds,
             "exit_code": running.process.returncode,
             "threads": running.threads,
+            "fingerprint": running.fingerprint,
         }
         unit.done.write_text(json.dumps(record, indent=2))
         console.print(f"[green]✓ {unit.name}[/] in {seconds:.0f} s")
@@ -187,7 +213,10 @@ def sigterm_exits() -> Iterator[None]:
 
 
 def run_units(
-    units: list[Unit], jobs: int = 1, on_finish: Callable[[Outcome], None] | None = None
+    units: list[Unit],
+    jobs: int = 1,
+    on_finish: Callable[[Outcome], None] | None = None,
+    fingerprints: dict[Path, str] | None = None,
 ) -> list[Outcome]:
     """Run every unit, up to `jobs` at once, each as soon as its inputs are done; in plan order else.
 
@@ -195,8 +224,10 @@ def run_units(
     small CPU, two processes each using every core slow each other down many times over. A unit
     another process is running (a part of the same grid started separately) is waited for, not
     cleared, and taken over if that process dies. `on_finish` sees each unit that ran here as soon
-    as it ends (the ledger records it). Interrupted (Ctrl-C, SIGTERM), it stops the units it
-    runs before it exits: none goes on unlocked, where a second runner could start it again.
+    as it ends (the ledger records it). `fingerprints` (by workdir) tell a unit's own earlier
+    result from one whose inputs have since changed (`start_unit`). Interrupted (Ctrl-C, SIGTERM),
+    it stops the units it runs before it exits: none goes on unlocked, where a second runner could
+    start it again.
     Returns what happened to each unit, in order.
     """
     env = {}
@@ -226,9 +257,10 @@ def run_units(
                 unresolved = {unit.workdir for unit in pending} | {job.unit.workdir for job in running}
                 for unit in list(pending):
                     inputs_to_come = any(n.workdir in unresolved and not n.done.exists() for n in unit.needs)
-                    if inputs_to_come or (len(running) >= jobs and not unit.done.exists()):
+                    fingerprint = (fingerprints or {}).get(unit.workdir)
+                    if inputs_to_come or (len(running) >= jobs and not unit.finished(fingerprint)):
                         continue
-                    started = start_unit(unit, env)
+                    started = start_unit(unit, env, fingerprint)
                     if isinstance(started, Running):
                         running.append(started)
                     elif started.status == "busy":
