@@ -10,7 +10,7 @@ import subprocess
 import sys
 import threading
 import time
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import draccus
@@ -361,18 +361,21 @@ def test_paired_tests_pair_the_same_seed_and_episode():
     assert (tests["diffusion"]["pairs"], tests["diffusion"]["seeds"]) == (3, [0])
 
 
-def test_an_interrupted_training_run_resumes_from_its_checkpoint(tmp_path):
+def resumable_writer(tmp_path: Path, marker: str) -> Unit:
+    """Like a training unit: `writer`'s command, resumed (it marks 'resumed') once `marker` exists."""
     out = tmp_path / "train"
-    marker = out / "checkpoint"
     resume = [
         sys.executable,
         "-c",
         "import pathlib, sys; (pathlib.Path(sys.argv[1]) / 'resumed').touch()",
         str(out),
     ]
-    unit = Unit(
-        "train", [sys.executable, "-c", WRITE, str(out)], out, resume_command=resume, resume_marker=marker
-    )
+    return replace(writer(tmp_path), resume_command=resume, resume_marker=out / marker)
+
+
+def test_an_interrupted_training_run_resumes_from_its_checkpoint(tmp_path):
+    unit = resumable_writer(tmp_path, "checkpoint")
+    out, marker = unit.workdir, unit.resume_marker
     out.mkdir()
     marker.touch()  # what a killed lerobot-train leaves: its last checkpoint
     assert run_unit(unit).status == "ran"
@@ -382,20 +385,8 @@ def test_an_interrupted_training_run_resumes_from_its_checkpoint(tmp_path):
 def test_a_run_whose_inputs_changed_is_rerun_not_resumed_nor_taken_as_done(tmp_path):
     """The same command on new inputs (a prior retrained into the same folder) has a new fingerprint:
     neither an earlier finished run nor an interrupted one's checkpoint may stand for it."""
-    out = tmp_path / "train"
-    resume = [
-        sys.executable,
-        "-c",
-        "import pathlib, sys; (pathlib.Path(sys.argv[1]) / 'resumed').touch()",
-        str(out),
-    ]
-    unit = Unit(
-        "train",
-        [sys.executable, "-c", WRITE, str(out)],
-        out,
-        resume_command=resume,
-        resume_marker=out / "ckpt",
-    )
+    unit = resumable_writer(tmp_path, "ckpt")
+    out = unit.workdir
     assert run_units([unit], fingerprints={out: "old"})[0].status == "ran"
     assert run_units([unit], fingerprints={out: "old"})[0].status == "done"
     (out / "out").write_text("old inputs")

@@ -368,6 +368,7 @@ class Ledger:
                 if done.get("command") != unit.command:
                     console.print(f"[yellow]not recorded: {unit.name} ran another command[/]")
                     continue
+                # a result stamped before runs carried fingerprints is taken by its command alone
                 if done.get("fingerprint", self.fingerprint[unit.workdir]) != self.fingerprint[unit.workdir]:
                     console.print(f"[yellow]not recorded: {unit.name} ran on other inputs[/]")
                     continue

@@ -131,12 +131,12 @@ def start_unit(
     same_inputs = fingerprint is None or (unit.started.exists() and unit.started.read_text() == fingerprint)
     if unit.workdir.exists() and (not unit.resumes or not same_inputs):
         resumable = unit.resume_command and unit.resume_marker is not None and unit.resume_marker.exists()
-        if resumable and same_inputs and not unit.done.exists():
+        if resumable and same_inputs:
             console.print(f"[yellow]resuming an interrupted run: {unit.workdir}[/]")
             command, log_mode = unit.resume_command, "a"
         else:
-            why = "interrupted" if same_inputs else "earlier inputs'"
-            console.print(f"[yellow]clearing an {why} run: {unit.workdir}[/]")
+            why = "an interrupted run" if same_inputs else "a run on earlier inputs"
+            console.print(f"[yellow]clearing {why}: {unit.workdir}[/]")
             shutil.rmtree(unit.workdir)
     if fingerprint is not None:
         unit.started.write_text(fingerprint)
@@ -196,6 +196,17 @@ def stop(running: Running, grace_s: float = 30.0) -> None:
 
 
 @contextmanager
+def stopped_if_interrupted(running: list[Running]) -> Iterator[None]:
+    """Stop every unit still in `running` when the block is left by an exception (Ctrl-C, SIGTERM)."""
+    try:
+        yield
+    except BaseException:
+        for job in running:
+            stop(job)
+        raise
+
+
+@contextmanager
 def sigterm_exits() -> Iterator[None]:
     """Within this block SIGTERM raises SystemExit, so `kill <runner>` unwinds like Ctrl-C does."""
     if threading.current_thread() is not threading.main_thread():
@@ -237,7 +248,8 @@ def run_units(
     outcomes: dict[Path, Outcome] = {}
     pending, running, waiting_on = list(units), [], set()
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with sigterm_exits(), Progress(*columns, console=console, transient=False) as progress:
+    progress = Progress(*columns, console=console, transient=False)
+    with sigterm_exits(), stopped_if_interrupted(running), progress:
         task_id = progress.add_task("experiment", total=len(units))
 
         def settle(outcome: Outcome) -> None:
@@ -246,40 +258,35 @@ def run_units(
             outcomes[outcome.unit.workdir] = outcome
             progress.advance(task_id)
 
-        try:
-            while pending or running:
-                for job in [job for job in running if job.process.poll() is not None]:
-                    running.remove(job)
-                    outcome = finish_unit(job)
-                    if on_finish is not None:
-                        on_finish(outcome)
-                    settle(outcome)
-                unresolved = {unit.workdir for unit in pending} | {job.unit.workdir for job in running}
-                for unit in list(pending):
-                    inputs_to_come = any(n.workdir in unresolved and not n.done.exists() for n in unit.needs)
-                    fingerprint = (fingerprints or {}).get(unit.workdir)
-                    if inputs_to_come or (len(running) >= jobs and not unit.finished(fingerprint)):
-                        continue
-                    started = start_unit(unit, env, fingerprint)
-                    if isinstance(started, Running):
-                        running.append(started)
-                    elif started.status == "busy":
-                        if unit.name not in waiting_on:
-                            console.print(f"[dim]waiting: {unit.name} runs in another process[/]")
-                            waiting_on.add(unit.name)
-                        continue
-                    else:
-                        settle(started)
-                        unresolved.discard(unit.workdir)
-                    pending.remove(unit)
-                if running:
-                    lines = [f"{job.unit.name}: {last_line(job.unit.log)[:60]}" for job in running]
-                    progress.update(task_id, description=" | ".join(lines))
-                if pending or running:
-                    time.sleep(1.0)
-        except BaseException:
-            for job in running:
-                stop(job)
-            raise
+        while pending or running:
+            for job in [job for job in running if job.process.poll() is not None]:
+                running.remove(job)
+                outcome = finish_unit(job)
+                if on_finish is not None:
+                    on_finish(outcome)
+                settle(outcome)
+            unresolved = {unit.workdir for unit in pending} | {job.unit.workdir for job in running}
+            for unit in list(pending):
+                inputs_to_come = any(n.workdir in unresolved and not n.done.exists() for n in unit.needs)
+                fingerprint = (fingerprints or {}).get(unit.workdir)
+                if inputs_to_come or (len(running) >= jobs and not unit.finished(fingerprint)):
+                    continue
+                started = start_unit(unit, env, fingerprint)
+                if isinstance(started, Running):
+                    running.append(started)
+                elif started.status == "busy":
+                    if unit.name not in waiting_on:
+                        console.print(f"[dim]waiting: {unit.name} runs in another process[/]")
+                        waiting_on.add(unit.name)
+                    continue
+                else:
+                    settle(started)
+                    unresolved.discard(unit.workdir)
+                pending.remove(unit)
+            if running:
+                lines = [f"{job.unit.name}: {last_line(job.unit.log)[:60]}" for job in running]
+                progress.update(task_id, description=" | ".join(lines))
+            if pending or running:
+                time.sleep(1.0)
         progress.update(task_id, description="experiment")
     return [outcomes[unit.workdir] for unit in units]
