@@ -44,7 +44,7 @@ class OptimizerConfig:
     (0.22 rad)² of joint motion per step. `init_*` govern the first frame, solved from the
     randomised initial joint state in two stages: with `init_smoothness` as λ toward that state
     (so the solution stays in the initial state's inverse-kinematics branch instead of jumping, in
-    near-undamped Gauss-Newton steps, to any branch, often at joint limits or ±2π), then with no
+    near-undamped Gauss-Newton steps, to any branch, up to a full turn away), then with no
     smoothness term from there (0: the second stage alone, from the initial state).
 
     lm: stop after `max_iterations` steps, when the Gauss-Newton model predicts (before a trial

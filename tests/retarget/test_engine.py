@@ -131,8 +131,8 @@ def arm_statistics(config: RetargetConfig) -> tuple[float, float]:
 
 
 def test_the_first_frame_stays_in_the_initial_states_branch():
-    # the corpus's arm must work where the tasks' does: a first-frame solve that jumps to any
-    # inverse-kinematics branch left most retargeted frames at joint limits or ±2π
+    # the corpus's arm must work where the tasks' does: the free first-frame solve from `home` jumped
+    # up to 6.4 rad into other inverse-kinematics branches, 12 % of its frames near a joint limit
     first_move, near_limits = arm_statistics(RetargetConfig())
     assert first_move < 3.0
     assert near_limits < 0.05
