@@ -36,7 +36,7 @@ from lerobot_hop.experiment.config import (
     TrainingConfig,
 )
 from lerobot_hop.experiment.ledger import episodes, loss_curve
-from lerobot_hop.experiment.plan import build_plan, checkpoint, needed_by
+from lerobot_hop.experiment.plan import build_plan, checkpoint, ledger_of, needed_by
 from lerobot_hop.experiment.report import equal_compute, mcnemar, paired_tests, wilson
 from lerobot_hop.experiment.select import SelectConfig, select
 from lerobot_hop.experiment.units import Unit, claim, run_unit, run_units, start_unit
@@ -446,6 +446,26 @@ def test_report_only_runs_nothing_and_reports_what_finished(tmp_path):
     units, _ = build_plan(parse(["--scale=ci", f"--output_dir={tmp_path}"]))
     assert not any(u.workdir.exists() or u.log.exists() for u in units)
     assert json.loads((tmp_path / "results.json").read_text())["runs"] == []
+
+
+def test_dry_run_calls_a_unit_done_only_on_these_inputs(tmp_path, capsys):
+    """The plan printed must match what the runner will do: a result of earlier inputs is rerun."""
+    from lerobot_hop.experiment.__main__ import main
+
+    ledger = tmp_path / "ledger"
+    given = ["--scale=ci", f"--output_dir={tmp_path}", f"--ledger_dir={ledger}", "--dry_run=true"]
+    cfg = parse(given)
+    units, runs = build_plan(cfg)
+    fingerprint = ledger_of(cfg, units, runs).fingerprint
+    current, earlier = units[0], units[1]
+    for unit, stamp in ((current, fingerprint[current.workdir]), (earlier, "earlier inputs")):
+        unit.workdir.mkdir(parents=True)
+        unit.done.write_text(json.dumps({"command": unit.command, "fingerprint": stamp}))
+    assert main(given) == 0
+    printed = capsys.readouterr().out
+    assert f"[done] {current.name}\n" in printed
+    assert f"[stale: rerun] {earlier.name}\n" in printed
+    assert f"[todo] {units[2].name}\n" in printed
 
 
 def test_unknown_arm_or_condition_is_refused():

@@ -42,7 +42,9 @@ def main(argv: list[str] | None = None) -> int:
     if cfg.dry_run:
         recorded = {u.workdir for u in covered}
         for unit in [*to_run, *covered]:
-            state = "ledger" if unit.workdir in recorded else "done" if unit.done.exists() else "todo"
+            state = "ledger" if unit.workdir in recorded else "todo"
+            if state == "todo" and unit.done.exists():  # done on these inputs? the runner asks the same
+                state = "done" if unit.finished(ledger.fingerprint[unit.workdir]) else "stale: rerun"
             print(f"[{state}] {unit.name}\n    {shlex.join(unit.command)}")
         return 0
 
