@@ -1,5 +1,9 @@
 """Training speed of the BC arms as the `cpu` experiment runs them, fp32 beside LeRobot's bf16 switch.
 
+The fp32 rows of one run are also the `cpu` grid's step costs (`step_costs` in its config): every
+arm timed on one machine in one command, which prices its equal-compute table (the grid's own logged
+training seconds come from whichever machine ran each run).
+
 Each row runs the arm's exact lerobot-train command from the experiment plan (`--scale=cpu`), cut to
 `--steps`, on scripted-expert grasp & lift demos recorded for it, in a fresh process: s/step is the
 median of lerobot-train's logged step_s after its first window (wall time: run it on an idle
@@ -9,6 +13,9 @@ no more), `--policy.use_amp=true` on 0.6 (a bf16 autocast on a CPU); the loss co
 its curve follows fp32's (same seed, same batches).
 
     .venv/bin/python benchmarks/baselines.py --json results/bench/baselines.json
+    .venv/bin/python benchmarks/baselines.py --threads 1 --precisions fp32 --steps 100 \
+        --arms hop_pretrained hop_scratch hand_only_pretrained diffusion act \
+        --json results/bench/step_costs_cpu.json
 """
 
 import argparse
@@ -23,7 +30,7 @@ from importlib.util import find_spec
 from pathlib import Path
 
 from lerobot_hop.experiment.__main__ import parse
-from lerobot_hop.experiment.plan import ENV, bc_unit, demos_unit
+from lerobot_hop.experiment.plan import ENV, build_plan, ledger_of, needed_by
 
 STEP = re.compile(r"\bstep:\S+ .*?\bloss:([0-9.eE+-]+).*?\bstep_s:([0-9.]+)")
 ARMS = ("hop_scratch", "diffusion", "act")
@@ -49,6 +56,7 @@ def main() -> None:
     parser.add_argument("--log-freq", type=int, default=10)
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--arms", nargs="+", default=list(ARMS))
+    parser.add_argument("--precisions", nargs="+", choices=["fp32", "bf16"], default=["fp32", "bf16"])
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
@@ -56,24 +64,31 @@ def main() -> None:
         cfg.bc.steps = cfg.baseline.steps = args.steps
         cfg.bc.log_freq = cfg.baseline.log_freq = args.log_freq
         cfg.bc.save_freq = cfg.baseline.save_freq = None
-        runs = next(t for t in cfg.tasks if t.task == "hop_grasp_lift")
-        demos = demos_unit(cfg, runs.task, 10, 0)
+        units, runs = build_plan(cfg)
+        # the grid's 10-demo seed-0 training commands, a pretrained arm reading its released prior
+        wanted = [f"bc hop_grasp_lift {arm} n10 s0" for arm in args.arms]
+        to_run, _ = ledger_of(cfg, units, runs).plan(needed_by(units, wanted))
+        unreleased = [u.name for u in to_run if u.name.startswith(("corpus", "pretrain"))]
+        if unreleased:
+            sys.exit(f"benchmark: these arms need a prior that is not released: {unreleased}")
         threads = str(args.threads)
         env = {**os.environ, **ENV, "OMP_NUM_THREADS": threads, "MKL_NUM_THREADS": threads}
-        subprocess.run(demos.command, env=env, check=True, capture_output=True)
+        for demos in (u for u in to_run if u.name.startswith("demos")):
+            subprocess.run(demos.command, env=env, check=True, capture_output=True)
         rows = []
-        for arm in args.arms:
-            for amp in (False, True):
-                unit = bc_unit(cfg, runs, arm, 10, 0, demos, priors={})
+        training = {u.name: u for u in to_run}
+        for arm, name in zip(args.arms, wanted, strict=True):
+            for amp in [precision == "bf16" for precision in args.precisions]:
                 out = Path(tmp) / f"{arm}_{'amp' if amp else 'fp32'}"
                 command = [
-                    a if not a.startswith("--output_dir=") else f"--output_dir={out}" for a in unit.command
+                    a if not a.startswith("--output_dir=") else f"--output_dir={out}"
+                    for a in training[name].command
                 ]
                 command += ["--trackio.enable=false", *(BF16 if amp else [])]
                 seconds, losses = train(command, env, Path(tmp) / f"{out.name}.log")
                 rows.append({"arm": arm, "bf16": amp, "s_per_step": seconds, "losses": losses})
     for row in rows:
-        fp32 = next(r for r in rows if r["arm"] == row["arm"] and not r["bf16"])
+        fp32 = next((r for r in rows if r["arm"] == row["arm"] and not r["bf16"]), row)
         row["speedup_vs_fp32"] = fp32["s_per_step"] / row["s_per_step"]
         pairs = list(zip(row["losses"], fp32["losses"], strict=False))
         row["max_loss_rel_diff_vs_fp32"] = max(abs(a - b) / abs(b) for a, b in pairs) if pairs else None

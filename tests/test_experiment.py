@@ -37,7 +37,7 @@ from lerobot_hop.experiment.config import (
 )
 from lerobot_hop.experiment.ledger import episodes, loss_curve
 from lerobot_hop.experiment.plan import build_plan, checkpoint, ledger_of, needed_by
-from lerobot_hop.experiment.report import equal_compute, mcnemar, paired_tests, wilson
+from lerobot_hop.experiment.report import benchmarked_step_costs, equal_compute, mcnemar, paired_tests, wilson
 from lerobot_hop.experiment.select import SelectConfig, select
 from lerobot_hop.experiment.units import Unit, claim, run_unit, run_units, start_unit
 from lerobot_hop.features import STATE
@@ -310,26 +310,56 @@ def test_select_breaks_full_ties_toward_the_earlier_checkpoint(tmp_path):
     assert (checkpoints / "002000" / "training_state").is_dir()
 
 
-def test_equal_compute_takes_each_arms_checkpoint_nearest_the_cheapest_arms_budget(tmp_path):
-    _, runs = build_plan(parse(["--scale=ci", f"--output_dir={tmp_path}"]))
-    per_step = {"hop_pretrained": 1.0, "hop_scratch": 1.0, "diffusion": 0.5, "act": 3.0}
+def logged_costs(runs: list, per_step: dict[str, float]):
+    """A ledger's two answers equal_compute reads: each arm's logged cost per step, and validation
+    records in which a checkpoint at step s won s // 10 of its 2 episodes."""
 
-    class Records:  # the two things equal_compute reads from a ledger
+    class Records:
         def core_seconds_per_step(self, train):
             return next(per_step[r.arm] for r in runs if r.train is train)
 
         def record(self, unit):
             step = next(s for r in runs for s, u in r.validations.items() if u is unit)
-            wins = step // 10  # of 2 validation episodes
+            wins = step // 10
             return {"success_rate": wins / 2, "successes": [True] * wins + [False] * (2 - wins)}
 
-    entries = {e["arm"]: e for e in equal_compute(Records(), runs)}
+    return Records()
+
+
+def test_equal_compute_takes_each_arms_checkpoint_nearest_the_cheapest_arms_budget(tmp_path):
+    _, runs = build_plan(parse(["--scale=ci", f"--output_dir={tmp_path}"]))
+    per_step = {"hop_pretrained": 1.0, "hop_scratch": 1.0, "diffusion": 0.5, "act": 3.0}
+    entries = {e["arm"]: e for e in equal_compute(logged_costs(runs, per_step), runs)}
     # diffusion's whole 20 steps cost 10 core-seconds, the least: every arm is read there
     assert {e["core_hours"] for e in entries.values()} == {10 / 3600}
     assert {arm: e["checkpoint_step"] for arm, e in entries.items()} == {
         "hop_pretrained": 10, "hop_scratch": 10, "diffusion": 20, "act": 10,
     }  # fmt: skip
     assert entries["diffusion"]["success_rate"] == 1.0 and entries["act"]["successes"] == [True, False]
+
+
+def test_equal_compute_prices_steps_by_the_one_machine_benchmark_over_the_logs(tmp_path):
+    """Logged seconds come from whichever machine ran a run; a benchmark of every arm in one command
+    prices them alike, and its bf16 rows (not how the grid trains) are ignored."""
+    _, runs = build_plan(parse(["--scale=ci", f"--output_dir={tmp_path}"]))
+    logged = {"hop_pretrained": 1.0, "hop_scratch": 1.0, "diffusion": 0.5, "act": 3.0}
+    bench = tmp_path / "step_costs.json"
+    rows = [("act", False, 0.125), ("act", True, 0.01), ("diffusion", False, 1.0)]
+    bench.write_text(
+        json.dumps({"threads": 2, "rows": [{"arm": a, "bf16": b, "s_per_step": s} for a, b, s in rows]})
+    )
+    step_costs = benchmarked_step_costs(bench)
+    assert step_costs == {"act": 0.25, "diffusion": 2.0}  # core-seconds: s/step x its 2 threads
+    entries = {e["arm"]: e for e in equal_compute(logged_costs(runs, logged), runs, step_costs)}
+    # act's whole 20 steps now cost 5 core-seconds, the least: read there, the others nearest 5
+    assert {e["core_hours"] for e in entries.values()} == {5 / 3600}
+    assert {arm: e["checkpoint_step"] for arm, e in entries.items()} == {
+        "hop_pretrained": 10, "hop_scratch": 10, "diffusion": 10, "act": 20,
+    }  # fmt: skip
+    assert {arm: e["priced_by"] for arm, e in entries.items()} == {
+        "hop_pretrained": "training logs", "hop_scratch": "training logs",
+        "diffusion": "benchmark", "act": "benchmark",
+    }  # fmt: skip
 
 
 def test_intervals_and_paired_test_match_known_values():

@@ -186,6 +186,10 @@ class ExperimentConfig:
     ledger_dir: Path | None = None
     release_dir: Path | None = None
     commit_results: bool = False  # git-commit each record (and release) as soon as it is written
+    # what prices the equal-compute table: one `benchmarks/baselines.py` run's fp32 s/step per arm
+    # (every arm timed on one machine in one command); None, or an arm it lacks: that arm's logged
+    # training seconds, which come from whichever machine ran each run
+    step_costs: Path | None = None
     device: str = "cpu"  # training and evaluation device (cuda on a GPU machine)
     corpus: CorpusConfig = field(default_factory=CorpusConfig)
     pretrain: TrainingConfig = field(default_factory=TrainingConfig)

@@ -88,14 +88,23 @@ def collect(ledger: Ledger, runs: list[Run]) -> dict[str, list[dict]]:
     }
 
 
-def equal_compute(ledger: Ledger, runs: list[Run]) -> list[dict]:
+def benchmarked_step_costs(path: Path) -> dict[str, float]:
+    """arm -> core-seconds per training step, from one `benchmarks/baselines.py` run's fp32 rows."""
+    report = json.loads(path.read_text())
+    return {row["arm"]: row["s_per_step"] * report["threads"] for row in report["rows"] if not row["bf16"]}
+
+
+def equal_compute(ledger: Ledger, runs: list[Run], step_costs: dict[str, float] | None = None) -> list[dict]:
     """Every run's validated checkpoint nearest the same training cost: per task and number of demos,
-    the cheapest arm's whole budget in core-seconds. An arm's cost per step is the median over its
-    runs there (wall seconds x threads: a run slowed by a neighbour counts less). Each checkpoint is
-    scored on its validation episodes, which did not choose it (its step is fixed by the cost alone)."""
+    the cheapest arm's whole budget in core-seconds. An arm's cost per step is its `step_costs` entry
+    (one benchmark, one machine), else the median over its runs there of their logged training
+    seconds x threads (which mixes machines, and counts a run slowed by a neighbour as dearer). Each
+    checkpoint is scored on its validation episodes, which did not choose it (its step is fixed by
+    the cost alone)."""
+    step_costs = step_costs or {}
     cells: dict[tuple, list[tuple[Run, float, dict[int, dict]]]] = defaultdict(list)
     for run in runs:
-        per_step = ledger.core_seconds_per_step(run.train)
+        per_step = step_costs.get(run.arm) or ledger.core_seconds_per_step(run.train)
         scored = {step: r for step, unit in run.validations.items() if (r := ledger.record(unit))}
         if per_step and scored:
             cells[(run.task, run.num_demos)].append((run, per_step, scored))
@@ -118,6 +127,7 @@ def equal_compute(ledger: Ledger, runs: list[Run]) -> list[dict]:
                     "seed": run.seed,
                     "condition": "nominal",
                     "core_hours": cost / 3600,
+                    "priced_by": "benchmark" if run.arm in step_costs else "training logs",
                     "checkpoint_step": step,
                     "checkpoint_core_hours": step * per_step / 3600,
                     "success_rate": record["success_rate"],
@@ -259,15 +269,22 @@ def markdown(cfg: ExperimentConfig, results: dict) -> str:
         lines += [
             "",
             "Equal compute: every arm's checkpoint nearest the same training core-hours (the cheapest "
-            "arm's budget, per task and demos), scored on its validation episodes, which did not choose it.",
+            "arm's budget, per task and demos), scored on its validation episodes, which did not choose it. "
+            "An arm's step is priced by the benchmark of every arm on one machine"
+            + (f" (`{cfg.step_costs}`)" if cfg.step_costs else "")
+            + ", else by its runs' training logs (machines differ: read those within one machine).",
             "",
-            "| task | demos | core-hours | arm | checkpoint steps | validation success |",
-            "|---|---|---|---|---|---|",
+            "| task | demos | core-hours | arm | priced by | checkpoint steps | validation success |",
+            "|---|---|---|---|---|---|---|",
         ]
         cost = {(e["task"], e["num_demos"]): e["core_hours"] for e in results["equal_compute"]}
+        priced = {(e["task"], e["arm"], e["num_demos"]): e["priced_by"] for e in results["equal_compute"]}
         for (task, arm, demos, _), s in summarise(results["equal_compute"]).items():
             steps = ", ".join(map(str, sorted(s["checkpoint_steps"])))
-            lines.append(f"| {task} | {demos} | {cost[(task, demos)]:.2f} | {arm} | {steps} | {_cell(s)} |")
+            lines.append(
+                f"| {task} | {demos} | {cost[(task, demos)]:.2f} | {arm} | {priced[(task, arm, demos)]} "
+                f"| {steps} | {_cell(s)} |"
+            )
     if results["paired"]:
         lines += ["", "Paired tests (same seeds, same test episodes): McNemar's exact test, two-sided.", ""]
         lines += [
@@ -431,7 +448,8 @@ def write_report(cfg: ExperimentConfig, ledger: Ledger, runs: list[Run]) -> dict
     out.mkdir(parents=True, exist_ok=True)
     results: dict = {"scale": cfg.scale, **collect(ledger, runs)}
     results["paired"] = paired_tests(results["runs"])
-    results["equal_compute"] = equal_compute(ledger, runs)
+    step_costs = benchmarked_step_costs(cfg.step_costs) if cfg.step_costs else None
+    results["equal_compute"] = equal_compute(ledger, runs, step_costs)
     results["summary"] = [
         {"task": task, "arm": arm, "observation": observation_of(arm), "num_demos": n, "condition": c, **v}
         for (task, arm, n, c), v in summarise(results["runs"]).items()
