@@ -30,6 +30,7 @@ from importlib.util import find_spec
 from pathlib import Path
 
 from lerobot_hop.experiment.__main__ import parse
+from lerobot_hop.experiment.ledger import environment
 from lerobot_hop.experiment.plan import ENV, build_plan, ledger_of, needed_by
 
 STEP = re.compile(r"\bstep:\S+ .*?\bloss:([0-9.eE+-]+).*?\bstep_s:([0-9.]+)")
@@ -61,9 +62,9 @@ def main() -> None:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         cfg = parse(["--scale=cpu", f"--output_dir={tmp}"])
-        cfg.bc.steps = cfg.baseline.steps = args.steps
-        cfg.bc.log_freq = cfg.baseline.log_freq = args.log_freq
-        cfg.bc.save_freq = cfg.baseline.save_freq = None
+        for arm in args.arms:  # each arm's own training config (ACT has one of its own at `cpu`)
+            training = cfg.training(arm)
+            training.steps, training.log_freq, training.save_freq = args.steps, args.log_freq, None
         units, runs = build_plan(cfg)
         # the grid's 10-demo seed-0 training commands, a pretrained arm reading its released prior
         wanted = [f"bc hop_grasp_lift {arm} n10 s0" for arm in args.arms]
@@ -92,16 +93,17 @@ def main() -> None:
         row["speedup_vs_fp32"] = fp32["s_per_step"] / row["s_per_step"]
         pairs = list(zip(row["losses"], fp32["losses"], strict=False))
         row["max_loss_rel_diff_vs_fp32"] = max(abs(a - b) / abs(b) for a, b in pairs) if pairs else None
-    print(f"{'arm':<12} {'bf16':<8} {'s/step':>7} {'speed-up':>9} {'loss Δ vs fp32':>15}  losses")
+    print(f"{'arm':<22} {'bf16':<8} {'s/step':>7} {'speed-up':>9} {'loss Δ vs fp32':>15}  losses")
     for r in rows:
         losses = " ".join(f"{x:.3g}" for x in r["losses"])
-        print(f"{r['arm']:<12} {r['bf16']!s:<8} {r['s_per_step']:7.3f} {r['speedup_vs_fp32']:8.2f}x "
+        print(f"{r['arm']:<22} {r['bf16']!s:<8} {r['s_per_step']:7.3f} {r['speedup_vs_fp32']:8.2f}x "
               f"{r['max_loss_rel_diff_vs_fp32']:14.1%}  {losses}")  # fmt: skip
     report = {
         "bf16_flags": BF16,
         "threads": args.threads,
+        "environment": environment(str(args.threads)),
         "steps": args.steps,
-        "batch_size": cfg.bc.batch_size,
+        "batch_size": {arm: cfg.training(arm).batch_size for arm in args.arms},
         "rows": rows,
     }
     print(json.dumps(report))
