@@ -686,6 +686,16 @@ def test_ci_scale_end_to_end_then_cached(tmp_path):
     for run in runs:
         demos = next(u for u in run.train.needs if u.name.startswith("demos"))
         assert_inputs_normalised(run.select.workdir / "pretrained_model", demos.workdir)
+    report = (tmp_path / "results.md").read_text().splitlines()
+    for run in runs:  # one row per run: its validation curve and its tested checkpoint's step
+        key = {"task": run.task, "arm": run.arm, "seed": run.seed, "num_demos": run.num_demos}
+        mine = [r for r in results["validation"] + results["runs"] if key.items() <= r.items()]
+        curve = "/".join(
+            f"{v['success_rate']:.0%}" for v in sorted(mine, key=lambda v: v.get("step", 0)) if "step" in v
+        )
+        tested = next(r["checkpoint_step"] for r in mine if "condition" in r)
+        row = f"| {run.task} | {run.arm} | {run.num_demos} | {run.seed} | {curve} | {tested} | "
+        assert sum(line.startswith(row) for line in report) == 1, (row, report)
     for name in ("success_vs_steps.png", "success_vs_demos.png", "conditions.png", "loss_curves.png",
                  "results.md"):  # fmt: skip
         assert (tmp_path / name).stat().st_size > 0

@@ -241,6 +241,39 @@ def _protocol(cfg: ExperimentConfig) -> list[str]:
     return lines
 
 
+def _per_run(results: dict) -> list[str]:
+    """One row per run (task, arm, demos, seed): its validation curve, the checkpoint it chose, and that
+    checkpoint's test successes per condition, so a cell's spread over seeds can be read off."""
+    curves: dict[tuple, list[str]] = defaultdict(list)
+    for v in sorted(results["validation"], key=lambda v: v["step"]):
+        curves[(v["task"], v["arm"], v["num_demos"], v["seed"])].append(f"{v['success_rate']:.0%}")
+    tests: dict[tuple, dict[str, dict]] = defaultdict(dict)
+    for r in results["runs"]:
+        tests[(r["task"], r["arm"], r["num_demos"], r["seed"])][r["condition"]] = r
+    if not tests:
+        return []
+    lines = [
+        "",
+        "Per run: each checkpoint's validation success (in step order), the tested checkpoint's step, and "
+        "its test successes.",
+        "",
+        "| task | arm | demos | seed | validation | tested step | " + " | ".join(CONDITIONS) + " |",
+        "|---|---|---|---|---|---|" + "---|" * len(CONDITIONS),
+    ]
+    for key in sorted(tests, key=lambda k: (*_row_order(k[0], k[1], k[2], "nominal"), k[3])):
+        task, arm, demos, seed = key
+        step = next(iter(tests[key].values()))["checkpoint_step"]
+        cells = [
+            f"{r['success_rate']:.0%} ({sum(r['successes'])}/{r['n_episodes']})"
+            if (r := tests[key].get(c))
+            else "–"
+            for c in CONDITIONS
+        ]
+        curve = "/".join(curves.get(key, [])) or "–"
+        lines.append(f"| {task} | {arm} | {demos} | {seed} | {curve} | {step} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def markdown(cfg: ExperimentConfig, results: dict) -> str:
     lines = [
         f"# HOP BC experiment — scale `{cfg.scale}`",
@@ -259,6 +292,7 @@ def markdown(cfg: ExperimentConfig, results: dict) -> str:
     for (task, arm, demos), cells in rows.items():
         conditions = " | ".join(cells.get(c, "–") for c in CONDITIONS)
         lines.append(f"| {task} | {arm} | {observation_of(arm)} | {demos} | {conditions} |")
+    lines += _per_run(results)
     if results["equal_budget"]:
         step = cfg.eval.equal_budget_step
         lines += ["", f"Equal budget: every arm's checkpoint at step {step}, nominal.", ""]
