@@ -21,6 +21,9 @@ output_dir: outputs/experiment/cpu
 publish_dir: results/cpu
 ledger_dir: results/ledger
 release_dir: results/priors
+# the equal-compute table's price of a step per arm: every arm's grid command timed on one machine in
+# one command (benchmarks/baselines.py --threads 1 --precisions fp32 --steps 100 --arms ...)
+step_costs: results/bench/step_costs_cpu.json
 hop: {dim_model: 128, n_layers: 2, n_heads: 4, pointnet_hidden_dims: [32, 32]}
 act: {dim_model: 128, dim_feedforward: 512, chunk_size: 20, n_action_steps: 10}
 corpus: {num_clips: 64, attempts: 16, chunk_size: 4}
