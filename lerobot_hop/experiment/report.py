@@ -241,6 +241,11 @@ def _protocol(cfg: ExperimentConfig) -> list[str]:
     return lines
 
 
+def _header(*columns: str) -> list[str]:
+    """A markdown table's header and separator rows."""
+    return ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+
+
 def _per_run(results: dict) -> list[str]:
     """One row per run (task, arm, demos, seed): its validation curve, the checkpoint it chose, and that
     checkpoint's test successes per condition, so a cell's spread over seeds can be read off."""
@@ -257,8 +262,7 @@ def _per_run(results: dict) -> list[str]:
         "Per run: each checkpoint's validation success (in step order), the tested checkpoint's step, and "
         "its test successes.",
         "",
-        "| task | arm | demos | seed | validation | tested step | " + " | ".join(CONDITIONS) + " |",
-        "|---|---|---|---|---|---|" + "---|" * len(CONDITIONS),
+        *_header("task", "arm", "demos", "seed", "validation", "tested step", *CONDITIONS),
     ]
     for key in sorted(tests, key=lambda k: (*_row_order(k[0], k[1], k[2], "nominal"), k[3])):
         task, arm, demos, seed = key
@@ -283,8 +287,7 @@ def markdown(cfg: ExperimentConfig, results: dict) -> str:
         "Each cell: success of the tested checkpoint, mean ± std over seeds, [Wilson 95 % interval of the "
         "episodes pooled over seeds] (seeds × episodes).",
         "",
-        "| task | arm | observation | demos | " + " | ".join(CONDITIONS) + " |",
-        "|---|---|---|---|" + "---|" * len(CONDITIONS),
+        *_header("task", "arm", "observation", "demos", *CONDITIONS),
     ]
     rows: dict[tuple, dict[str, str]] = defaultdict(dict)
     for (task, arm, demos, condition), s in summarise(results["runs"]).items():
@@ -296,7 +299,7 @@ def markdown(cfg: ExperimentConfig, results: dict) -> str:
     if results["equal_budget"]:
         step = cfg.eval.equal_budget_step
         lines += ["", f"Equal budget: every arm's checkpoint at step {step}, nominal.", ""]
-        lines += ["| task | arm | demos | success |", "|---|---|---|---|"]
+        lines += _header("task", "arm", "demos", "success")
         for (task, arm, demos, _), s in summarise(results["equal_budget"]).items():
             lines.append(f"| {task} | {arm} | {demos} | {_cell(s)} |")
     if results.get("equal_compute"):
@@ -308,8 +311,9 @@ def markdown(cfg: ExperimentConfig, results: dict) -> str:
             + (f" (`{cfg.step_costs}`)" if cfg.step_costs else "")
             + ", else by its runs' training logs (machines differ: read those within one machine).",
             "",
-            "| task | demos | core-hours | arm | priced by | checkpoint steps | validation success |",
-            "|---|---|---|---|---|---|---|",
+            *_header(
+                "task", "demos", "core-hours", "arm", "priced by", "checkpoint steps", "validation success"
+            ),
         ]
         cost = {(e["task"], e["num_demos"]): e["core_hours"] for e in results["equal_compute"]}
         priced = {(e["task"], e["arm"], e["num_demos"]): e["priced_by"] for e in results["equal_compute"]}
@@ -321,10 +325,9 @@ def markdown(cfg: ExperimentConfig, results: dict) -> str:
             )
     if results["paired"]:
         lines += ["", "Paired tests (same seeds, same test episodes): McNemar's exact test, two-sided.", ""]
-        lines += [
-            "| task | demos | condition | arm | pairs | only hop_pretrained won | only the arm won | p |"
-        ]
-        lines += ["|---|---|---|---|---|---|---|---|"]
+        lines += _header(
+            "task", "demos", "condition", "arm", "pairs", "only hop_pretrained won", "only the arm won", "p"
+        )
         for t in results["paired"]:
             lines.append(
                 f"| {t['task']} | {t['num_demos']} | {t['condition']} | {t['arm']} | {t['pairs']} | "
