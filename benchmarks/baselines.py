@@ -4,13 +4,13 @@ The fp32 rows of one run are also the `cpu` grid's step costs (`step_costs` in i
 arm timed on one machine in one command, which prices its equal-compute table (the grid's own logged
 training seconds come from whichever machine ran each run).
 
-Each row runs the arm's exact lerobot-train command from the experiment plan (`--scale=cpu`), cut to
-`--steps`, on scripted-expert grasp & lift demos recorded for it, in a fresh process: s/step is the
-median of lerobot-train's logged step_s after its first window (wall time: run it on an idle
-machine, or beside one experiment job with --threads 1 as the grid runs). The switch is the running
-LeRobot's: `--accelerator.mixed_precision=bf16` on 0.7 (its lerobot-train reads `--policy.use_amp`
-no more), `--policy.use_amp=true` on 0.6 (a bf16 autocast on a CPU); the loss columns say whether
-its curve follows fp32's (same seed, same batches).
+Each row runs the arm's first lerobot-train command of the experiment plan (`--scale=cpu`), cut to
+`--steps`, on the scripted-expert demos recorded for it (a depth arm's with the depth image), in a
+fresh process: s/step is the median of lerobot-train's logged step_s after its first window (wall
+time: run it on an idle machine, or beside one experiment job with --threads 1 as the grid runs).
+The switch is the running LeRobot's: `--accelerator.mixed_precision=bf16` on 0.7 (its lerobot-train
+reads `--policy.use_amp` no more), `--policy.use_amp=true` on 0.6 (a bf16 autocast on a CPU); the
+loss columns say whether its curve follows fp32's (same seed, same batches).
 
     .venv/bin/python benchmarks/baselines.py --json results/bench/baselines.json
     .venv/bin/python benchmarks/baselines.py --threads 1 --precisions fp32 --steps 100 \
@@ -66,8 +66,9 @@ def main() -> None:
             training = cfg.training(arm)
             training.steps, training.log_freq, training.save_freq = args.steps, args.log_freq, None
         units, runs = build_plan(cfg)
-        # the grid's 10-demo seed-0 training commands, a pretrained arm reading its released prior
-        wanted = [f"bc hop_grasp_lift {arm} n10 s0" for arm in args.arms]
+        # each arm's first training command of the grid, a pretrained arm reading its released prior
+        first = {run.arm: run.train.name for run in reversed(runs)}
+        wanted = [first[arm] for arm in args.arms]
         to_run, _ = ledger_of(cfg, units, runs).plan(needed_by(units, wanted))
         unreleased = [u.name for u in to_run if u.name.startswith(("corpus", "pretrain"))]
         if unreleased:
