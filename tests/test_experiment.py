@@ -37,7 +37,14 @@ from lerobot_hop.experiment.config import (
 )
 from lerobot_hop.experiment.ledger import episodes, loss_curve
 from lerobot_hop.experiment.plan import build_plan, checkpoint, ledger_of, needed_by
-from lerobot_hop.experiment.report import benchmarked_step_costs, equal_compute, mcnemar, paired_tests, wilson
+from lerobot_hop.experiment.report import (
+    benchmarked_step_costs,
+    equal_compute,
+    markdown,
+    mcnemar,
+    paired_tests,
+    wilson,
+)
 from lerobot_hop.experiment.select import SelectConfig, select
 from lerobot_hop.experiment.units import Unit, claim, run_unit, run_units, start_unit
 from lerobot_hop.features import STATE
@@ -371,17 +378,14 @@ def test_intervals_and_paired_test_match_known_values():
     assert mcnemar(5, 5) == 1.0 and mcnemar(0, 0) == 1.0
 
 
-def test_paired_tests_pair_the_same_seed_and_episode():
-    def entry(arm, seed, successes):
-        return {
-            "task": "t",
-            "num_demos": 50,
-            "condition": "nominal",
-            "arm": arm,
-            "seed": seed,
-            "successes": successes,
-        }
+def report_entry(arm: str, seed: int, successes: list[bool], task: str = "t", num_demos: int = 50) -> dict:
+    """A test record's entry in a report, as `report.collect` makes it."""
+    return {"task": task, "num_demos": num_demos, "condition": "nominal", "arm": arm, "seed": seed,
+            "successes": successes, "success_rate": float(np.mean(successes))}  # fmt: skip
 
+
+def test_paired_tests_pair_the_same_seed_and_episode():
+    entry = report_entry
     entries = [entry("hop_pretrained", 0, [True, True, False]), entry("hop_scratch", 0, [False, True, True]),
                entry("hop_pretrained", 1, [True, False]), entry("hop_scratch", 1, [False, False]),
                entry("diffusion", 0, [False, False, False])]  # fmt: skip
@@ -389,6 +393,43 @@ def test_paired_tests_pair_the_same_seed_and_episode():
     assert (tests["hop_scratch"]["pairs"], tests["hop_scratch"]["reference_only"]) == (5, 2)
     assert tests["hop_scratch"]["arm_only"] == 1
     assert (tests["diffusion"]["pairs"], tests["diffusion"]["seeds"]) == (3, [0])
+
+
+def test_each_arm_is_paired_with_the_hop_arm_that_observes_the_same():
+    entries = [report_entry("hop_pretrained", 0, [True, True, False, False]),
+               report_entry("diffusion", 0, [True, False, False, False]),
+               report_entry("hop_depth_pretrained", 0, [False, False, True, True]),
+               report_entry("diffusion_depth", 0, [True, True, True, False])]  # fmt: skip
+    tests = {t["arm"]: t for t in paired_tests(entries)}
+    assert set(tests) == {"diffusion", "diffusion_depth"}
+    assert tests["diffusion"]["reference"] == "hop_pretrained"
+    assert (tests["diffusion"]["reference_only"], tests["diffusion"]["arm_only"]) == (1, 0)
+    assert tests["diffusion_depth"]["reference"] == "hop_depth_pretrained"
+    assert (tests["diffusion_depth"]["reference_only"], tests["diffusion_depth"]["arm_only"]) == (1, 2)
+
+
+def test_the_papers_table_sets_each_hop_vs_diffusion_difference_against_the_papers(tmp_path):
+    """Grasp & pour: HOP far ahead in the paper (1.0 vs 0.20), far behind here; grasp & lift: ahead on
+    the point cloud, a point-level tie on depth."""
+    good, bad, fair = [True] * 18 + [False] * 2, [True] * 2 + [False] * 18, [True] * 17 + [False] * 3
+    entries = [report_entry("hop_depth_pretrained", 0, bad, "hop_grasp_pour", 15),
+               report_entry("diffusion_depth", 0, good, "hop_grasp_pour", 15),
+               report_entry("hop_pretrained", 0, good, "hop_grasp_lift", 50),
+               report_entry("diffusion", 0, bad, "hop_grasp_lift", 50),
+               report_entry("hop_depth_pretrained", 0, fair, "hop_grasp_lift", 50),
+               report_entry("diffusion_depth", 0, good, "hop_grasp_lift", 50)]  # fmt: skip
+    for e in entries:
+        e.update(checkpoint_step=1000, n_episodes=len(e["successes"]))
+    results = {"runs": entries, "paired": paired_tests(entries), "equal_budget": [], "validation": []}
+    report = markdown(parse(["--scale=cpu", f"--output_dir={tmp_path}"]), results)
+    rows = {line.split(" | ")[0]: line.split(" | ") for line in report.splitlines()}
+    pour, lift = rows["| hop_grasp_pour (15)"], rows["| hop_grasp_lift (50)"]
+    assert pour[3].startswith("10%") and pour[4].startswith("90%")
+    assert pour[-3:] == ["+80 pts", f"-80 pts (p = {mcnemar(0, 16):.2g}): against the paper", "– |"]
+    assert lift[-2] == "-5 pts (p = 1): level (its sign against the paper's)"
+    assert lift[-1] == f"+80 pts (p = {mcnemar(16, 0):.2g}): as the paper |"
+    drop = rows["| hop_grasp_drop (15)"]  # nothing measured: every simulated cell and difference empty
+    assert drop[3:9] == ["–"] * 6 and drop[-2:] == ["–", "– |"]
 
 
 def resumable_writer(tmp_path: Path, marker: str) -> Unit:

@@ -159,19 +159,25 @@ def summarise(entries: list[dict]) -> dict[tuple, dict]:
     return summary
 
 
-def paired_tests(entries: list[dict], reference: str = "hop_pretrained") -> list[dict]:
-    """`reference` against every other arm on the same (seed, episode) pairs: McNemar's exact test."""
+# each arm is paired with the HOP-pretrained arm that observes what it observes
+REFERENCE_OF = {"pointcloud": "hop_pretrained", "depth": "hop_depth_pretrained"}
+
+
+def paired_tests(entries: list[dict]) -> list[dict]:
+    """Each observation's HOP-pretrained arm (`REFERENCE_OF`) against every other arm observing the
+    same, on the same (seed, episode) pairs: McNemar's exact test."""
     by_arm: dict[tuple, dict[str, dict[int, list[bool]]]] = defaultdict(lambda: defaultdict(dict))
     for e in entries:
         by_arm[(e["task"], e["num_demos"], e["condition"])][e["arm"]][e["seed"]] = e["successes"]
     tests = []
     for (task, demos, condition), arms in sorted(
-        by_arm.items(), key=lambda kv: _row_order(kv[0][0], reference, *kv[0][1:])
+        by_arm.items(), key=lambda kv: (kv[0][0], kv[0][1], CONDITIONS.index(kv[0][2]))
     ):
-        for arm in sorted(set(arms) - {reference}, key=_arm_order):
+        for arm in sorted(arms, key=_arm_order):
+            reference = REFERENCE_OF[observation_of(arm)]
             seeds = sorted(set(arms.get(reference, {})) & set(arms[arm]))
             pairs = [p for s in seeds for p in zip(arms[reference][s], arms[arm][s], strict=False)]
-            if not pairs:
+            if arm == reference or not pairs:
                 continue
             wins = sum(a and not b for a, b in pairs)
             losses = sum(b and not a for a, b in pairs)
@@ -190,6 +196,90 @@ def paired_tests(entries: list[dict], reference: str = "hop_pretrained") -> list
                 }
             )
     return tests
+
+
+# The paper's real-robot table (BC finetuning of its depth prior, success over 20 rollouts): per task,
+# its demos and each method's score. Its ImageNet columns need ImageNet-pretrained weights, which
+# nothing here may download, so only HOP and Diffusion Policy have simulated counterparts.
+PAPER_TABLE = {
+    "hop_grasp_drop": (15, {"HOP": 0.80, "Diffusion Policy": 0.90, "ImageNet-ZS": 0.90, "ImageNet-F": 0.80}),
+    "hop_grasp_pour": (15, {"HOP": 1.00, "Diffusion Policy": 0.20, "ImageNet-ZS": 0.80, "ImageNet-F": 0.70}),
+    "hop_grasp_lift": (50, {"HOP": 0.65, "Diffusion Policy": 0.30, "ImageNet-ZS": 0.30, "ImageNet-F": 0.35}),
+}
+# the simulated columns, the paper's own setting (depth) first; and per observation its HOP and
+# diffusion arms, whose difference is set against the paper's
+PAPER_TABLE_ARMS = (
+    "hop_depth_pretrained",
+    "diffusion_depth",
+    "hop_pretrained",
+    "diffusion",
+    "hop_scratch",
+    "act",
+)
+HOP_AND_DIFFUSION = {
+    "depth": ("hop_depth_pretrained", "diffusion_depth"),
+    "pointcloud": ("hop_pretrained", "diffusion"),
+}
+
+
+def _direction(hop: dict | None, diffusion: dict | None, test: dict | None, paper: float) -> str:
+    """HOP minus diffusion in points with its paired p, and whether it points the paper's way."""
+    if hop is None or diffusion is None or test is None:
+        return "–"
+    difference = round(100 * (hop["mean"] - diffusion["mean"]))
+    side = "as" if difference and (difference > 0) == (paper > 0) else "against"
+    if test["p_value"] < 0.05:
+        verdict = f"{side} the paper"
+    else:
+        verdict = f"level (its sign {side} the paper's)" if difference else "level"
+    return f"{difference:+d} pts (p = {test['p_value']:.2g}): {verdict}"
+
+
+def _paper_table(results: dict) -> list[str]:
+    """The paper's real-robot table beside its simulated cells (nominal test, each cell's interval and
+    seeds x episodes) and, per observation, whether HOP vs diffusion points the paper's way."""
+    summary = summarise(results["runs"])
+    tests = {(t["task"], t["num_demos"], t["condition"], t["arm"]): t for t in results["paired"]}
+    lines = [
+        "",
+        "The paper's real-robot table (depth, 20 rollouts) beside the simulated nominal tests; HOP minus "
+        "diffusion in points per observation, with the paired test's p, against the paper's difference.",
+        "",
+        *_header(
+            "task (demos)", "paper: HOP", "paper: Diffusion Policy",
+            *(f"{observation_of(arm)}: {arm}" for arm in PAPER_TABLE_ARMS),
+            "HOP − diffusion: paper", "depth", "point cloud",
+        ),
+    ]  # fmt: skip
+    for task, (demos, paper) in PAPER_TABLE.items():
+        cells = [
+            _cell(s) if (s := summary.get((task, arm, demos, "nominal"))) else "–" for arm in PAPER_TABLE_ARMS
+        ]
+        difference = paper["HOP"] - paper["Diffusion Policy"]
+        directions = [
+            _direction(
+                summary.get((task, hop, demos, "nominal")),
+                summary.get((task, diffusion, demos, "nominal")),
+                tests.get((task, demos, "nominal", diffusion)),
+                difference,
+            )
+            for hop, diffusion in HOP_AND_DIFFUSION.values()
+        ]
+        lines.append(
+            f"| {task} ({demos}) | {paper['HOP']:.2f} | {paper['Diffusion Policy']:.2f} | "
+            + " | ".join([*cells, f"{round(100 * difference):+d} pts", *directions])
+            + " |"
+        )
+    lines += [
+        "",
+        "The paper's ImageNet-ZS and ImageNet-F columns ("
+        + "; ".join(
+            f"{task} {paper['ImageNet-ZS']:.2f} / {paper['ImageNet-F']:.2f}"
+            for task, (_, paper) in PAPER_TABLE.items()
+        )
+        + ") are not simulated: they need ImageNet-pretrained weights, which cannot be downloaded here.",
+    ]
+    return lines
 
 
 def _row_order(task: str, arm: str, num_demos: int, condition: str) -> tuple:
@@ -295,6 +385,8 @@ def markdown(cfg: ExperimentConfig, results: dict) -> str:
     for (task, arm, demos), cells in rows.items():
         conditions = " | ".join(cells.get(c, "–") for c in CONDITIONS)
         lines.append(f"| {task} | {arm} | {observation_of(arm)} | {demos} | {conditions} |")
+    if set(PAPER_TABLE) <= {runs.task for runs in cfg.tasks}:
+        lines += _paper_table(results)
     lines += _per_run(results)
     if results["equal_budget"]:
         step = cfg.eval.equal_budget_step
@@ -324,14 +416,20 @@ def markdown(cfg: ExperimentConfig, results: dict) -> str:
                 f"| {steps} | {_cell(s)} |"
             )
     if results["paired"]:
-        lines += ["", "Paired tests (same seeds, same test episodes): McNemar's exact test, two-sided.", ""]
+        lines += [
+            "",
+            "Paired tests (same seeds, same test episodes): each arm against the HOP-pretrained arm that "
+            "observes the same, McNemar's exact test, two-sided.",
+            "",
+        ]
         lines += _header(
-            "task", "demos", "condition", "arm", "pairs", "only hop_pretrained won", "only the arm won", "p"
-        )
+            "task", "demos", "condition", "reference", "arm", "pairs", "only the reference won",
+            "only the arm won", "p",
+        )  # fmt: skip
         for t in results["paired"]:
             lines.append(
-                f"| {t['task']} | {t['num_demos']} | {t['condition']} | {t['arm']} | {t['pairs']} | "
-                f"{t['reference_only']} | {t['arm_only']} | {t['p_value']:.2g} |"
+                f"| {t['task']} | {t['num_demos']} | {t['condition']} | {t['reference']} | {t['arm']} | "
+                f"{t['pairs']} | {t['reference_only']} | {t['arm_only']} | {t['p_value']:.2g} |"
             )
     return "\n".join(lines) + "\n"
 
