@@ -257,7 +257,8 @@ def test_every_hop_network_from_initialisation_has_the_experiment_size(tmp_path)
     """The priors and the scratch arms are built at `hop`'s size (the policy's own by default); a
     pretrained arm takes its prior's size, so the pair compared differs only in its initialisation."""
     assert asdict(ExperimentConfig().hop) == {k: getattr(HOPConfig(), k) for k in asdict(HopNetworkConfig())}
-    cfg = parse(["--scale=cpu", f"--output_dir={tmp_path}", "--hop.dim_model=96", "--hop.n_layers=3"])
+    cfg = parse(["--scale=cpu", f"--output_dir={tmp_path}", "--hop.dim_model=96", "--hop.n_layers=3",
+                 "--hop.depth_channels=[8,16]"])  # fmt: skip
     units, runs = build_plan(cfg)
     fresh = [u for u in units if "--policy.type=hop" in u.command]
     assert {u.workdir.name for u in fresh if u.name.startswith("pretrain")} == set(cfg.priors)
@@ -273,6 +274,12 @@ def test_every_hop_network_from_initialisation_has_the_experiment_size(tmp_path)
     built = draccus.parse(HOPConfig, args=size)  # the flags as lerobot-train's parser reads them
     assert (built.dim_model, built.n_layers) == (96, 3)
     assert built.pointnet_hidden_dims == cfg.hop.pointnet_hidden_dims
+    for unit in fresh:  # the depth networks' CNN is sized too; the point-cloud ones carry no CNN flag
+        depth = "--policy.object_observation=depth" in unit.command
+        assert any(a.startswith("--policy.depth_channels=") for a in unit.command) == depth, unit.name
+    depth_prior = next(u for u in fresh if u.workdir.name == "hop_depth")
+    flags = [a.replace("--policy.", "--") for a in depth_prior.command if a.startswith("--policy.depth_")]
+    assert draccus.parse(HOPConfig, args=flags).depth_channels == [8, 16]
 
 
 def test_validation_seeds_must_not_overlap_test_seeds():

@@ -92,6 +92,7 @@ class HopNetworkConfig:
     n_layers: int = 4
     n_heads: int = 4
     pointnet_hidden_dims: list[int] = field(default_factory=lambda: [64, 64])
+    depth_channels: list[int] = field(default_factory=lambda: [16, 32, 64, 64])  # the depth networks' CNN
 
 
 @dataclass

@@ -46,8 +46,6 @@ BIN = Path(sys.executable).parent
 CORPUS_REPO_ID = "local/hop_corpus"
 DEPTH_CORPUS_REPO_ID = "local/hop_corpus_depth"
 DEPTH_SIZE = 128  # the envs' and the depth corpus's default depth_size
-# the hop policy's object encoder for the depth arms (its dataset also holds the point cloud)
-DEPTH_OBJECT = "--policy.object_observation=depth"
 # demo seeds of run seed s start here; evaluation seeds (EvalConfig.seed, 1000 + episode) stay below
 DEMO_SEED_STRIDE = 10_000
 ENV = {"HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
@@ -141,6 +139,12 @@ def _hop_init(cfg: ExperimentConfig, *flags: str) -> list[str]:
     ]  # fmt: skip
 
 
+def _depth_object(cfg: ExperimentConfig) -> list[str]:
+    """The hop policy's depth CNN for the depth networks (their datasets also hold the point cloud)."""
+    widths = ",".join(map(str, cfg.hop.depth_channels))
+    return ["--policy.object_observation=depth", f"--policy.depth_channels=[{widths}]"]
+
+
 def corpus_repo_id(depth: bool) -> str:
     return DEPTH_CORPUS_REPO_ID if depth else CORPUS_REPO_ID
 
@@ -163,7 +167,7 @@ def corpus_unit(cfg: ExperimentConfig, depth: bool = False) -> Unit:
 
 
 def prior_unit(cfg: ExperimentConfig, prior: str, corpus: Unit) -> Unit:
-    flags = {"hop_depth": [DEPTH_OBJECT], "hand_only": ["--policy.mask_object_observation=true"]}
+    flags = {"hop_depth": _depth_object(cfg), "hand_only": ["--policy.mask_object_observation=true"]}
     init = _hop_init(cfg, *flags.get(prior, []))
     out = cfg.output_dir / "priors" / prior
     dataset = corpus.workdir / "dataset"
@@ -272,7 +276,7 @@ def bc_unit(
     elif arm == "hop_scratch":
         init = _hop_init(cfg)
     elif arm == "hop_depth_scratch":
-        init = _hop_init(cfg, DEPTH_OBJECT)
+        init = _hop_init(cfg, *_depth_object(cfg))
     else:
         prior = priors[PRIOR_OF_ARM[arm]]
         init = [f"--policy.path={checkpoint(prior)}"]

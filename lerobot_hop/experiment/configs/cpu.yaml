@@ -2,8 +2,8 @@
 # checkpoint every 1000 steps, each is scored on 10 validation episodes (their own seeds), and the
 # best (`lerobot_hop.experiment.select`) is tested on 50 episodes. Listed in the order it runs: grasp
 # & lift at 50 demos (every arm, 3 seeds), then at 10 demos, then the other tasks, then grasp & drop
-# and grasp & pour (15 demos, point cloud and depth); each run's other conditions follow its nominal
-# test. Runs in parts: finished results are in the ledger (results/ledger), an interrupted training
+# and grasp & pour (15 demos) on the point cloud, then the depth arms on those two and grasp & lift;
+# each run's other conditions follow its nominal test. Runs in parts: finished results are in the ledger (results/ledger), an interrupted training
 # run resumes from its last checkpoint.
 #
 # Network sizes are the calibration's (so one grid run fits about an hour of this machine, and the
@@ -24,7 +24,9 @@ release_dir: results/priors
 # the equal-compute table's price of a step per arm: every arm's grid command timed on one machine in
 # one command (benchmarks/baselines.py --threads 1 --precisions fp32 --steps 100 --arms ...)
 step_costs: results/bench/step_costs_cpu.json
-hop: {dim_model: 128, n_layers: 2, n_heads: 4, pointnet_hidden_dims: [32, 32]}
+# the depth networks' CNN at half the policy's widths: 0.45 s a step against 0.82 (one thread, batch 64,
+# 15 grasp & drop depth demos), so a depth run fits the hour; docs/experiments.md#the-depth-setting
+hop: {dim_model: 128, n_layers: 2, n_heads: 4, pointnet_hidden_dims: [32, 32], depth_channels: [8, 16, 32, 64]}
 act: {dim_model: 128, dim_feedforward: 512, chunk_size: 20, n_action_steps: 10}
 corpus: {num_clips: 64, attempts: 16, chunk_size: 4}
 pretrain: {steps: 4000, batch_size: 64, save_freq: 1000, log_freq: 100, lr: 3.0e-4, scheduler: cosine}
@@ -53,17 +55,45 @@ tasks:
     seeds: [0]
     arms: [hop_pretrained, hop_scratch, diffusion, act]
     conditions: [nominal]
-  # the paper's real-robot table, simulated: Grasp & Drop and Grasp & Pour at its 15 demos, point cloud
-  # and depth
+  # the paper's real-robot table, simulated: Grasp & Drop and Grasp & Pour at its 15 demos on the point
+  # cloud (3 seeds), then the paper's own setting, depth, on its three tasks: seed 0 first, then 1 and 2
   - task: hop_grasp_drop
     num_demos: [15]
     seeds: [0, 1, 2]
-    arms: [hop_pretrained, hop_scratch, diffusion, act, hop_depth_pretrained, hop_depth_scratch,
-           diffusion_depth]
+    arms: [hop_pretrained, hop_scratch, diffusion, act]
     conditions: [nominal]
   - task: hop_grasp_pour
     num_demos: [15]
     seeds: [0, 1, 2]
-    arms: [hop_pretrained, hop_scratch, diffusion, act, hop_depth_pretrained, hop_depth_scratch,
-           diffusion_depth]
+    arms: [hop_pretrained, hop_scratch, diffusion, act]
+    conditions: [nominal]
+  - task: hop_grasp_drop
+    num_demos: [15]
+    seeds: [0]
+    arms: [hop_depth_pretrained, diffusion_depth, hop_depth_scratch]
+    conditions: [nominal]
+  - task: hop_grasp_pour
+    num_demos: [15]
+    seeds: [0]
+    arms: [hop_depth_pretrained, diffusion_depth, hop_depth_scratch]
+    conditions: [nominal]
+  - task: hop_grasp_lift
+    num_demos: [50]
+    seeds: [0]
+    arms: [hop_depth_pretrained, diffusion_depth, hop_depth_scratch]
+    conditions: [nominal]
+  - task: hop_grasp_drop
+    num_demos: [15]
+    seeds: [1, 2]
+    arms: [hop_depth_pretrained, diffusion_depth, hop_depth_scratch]
+    conditions: [nominal]
+  - task: hop_grasp_pour
+    num_demos: [15]
+    seeds: [1, 2]
+    arms: [hop_depth_pretrained, diffusion_depth, hop_depth_scratch]
+    conditions: [nominal]
+  - task: hop_grasp_lift
+    num_demos: [50]
+    seeds: [1, 2]
+    arms: [hop_depth_pretrained, diffusion_depth, hop_depth_scratch]
     conditions: [nominal]
