@@ -3,8 +3,8 @@
 # best (`lerobot_hop.experiment.select`) is tested on 50 episodes. Listed in the order it runs: grasp
 # & lift at 50 demos (every arm, 3 seeds), then at 10 demos, then the other tasks, then grasp & drop
 # and grasp & pour (15 demos) on the point cloud, then the depth arms on those two and grasp & lift;
-# each run's other conditions follow its nominal test. Runs in parts: finished results are in the ledger (results/ledger), an interrupted training
-# run resumes from its last checkpoint.
+# each run's other conditions follow its nominal test. Runs in parts: finished results are in the
+# ledger (results/ledger), an interrupted training run resumes from its last checkpoint.
 #
 # Network sizes are the calibration's (so one grid run fits about an hour of this machine, and the
 # prior is the released results/priors/hop). Budgets come from the calibration curves by the rule in
