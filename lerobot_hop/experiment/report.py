@@ -456,7 +456,7 @@ def _plot_success_vs_demos(ax, summary: dict[tuple, dict], task: str) -> None:
             style = "--" if arm in DEPTH_ARMS else "-"
             x = [p[0] + (i - (len(drawn) - 1) / 2) * spread for p in points]
             seeds = "/".join(str(p[1]["seeds"]) for p in points)
-            label = f"{arm} (seeds: {seeds})"
+            label = f"{arm} (seeds per point: {seeds})"
             yerr = _interval_bars([p[1] for p in points])
             ax.errorbar(x, means, yerr=yerr, fmt=style, marker="o", capsize=4, label=label)
     ax.set_xticks(demo_counts)
