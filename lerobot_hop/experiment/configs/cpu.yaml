@@ -1,10 +1,11 @@
 # The README's headline comparison on a 2-core CPU, by the paper's protocol: every arm saves a
 # checkpoint every 1000 steps, each is scored on 10 validation episodes (their own seeds), and the
 # best (`lerobot_hop.experiment.select`) is tested on 50 episodes. Listed in the order it runs: grasp
-# & lift at 50 demos (every arm, 3 seeds), then at 10 demos, then the other tasks, then grasp & drop
-# and grasp & pour (15 demos) on the point cloud, then the depth arms on those two and grasp & lift;
-# each run's other conditions follow its nominal test. Runs in parts: finished results are in the
-# ledger (results/ledger), an interrupted training run resumes from its last checkpoint.
+# & lift at 50 demos (every arm, 3 seeds), then at 10 demos, then grasp & drop and grasp & pour (15
+# demos) on the point cloud, then the depth arms on those two and grasp & lift (seed 0), then lift &
+# throw and open cabinet, then the depth arms' seeds 1 and 2; each run's other conditions follow its
+# nominal test. Runs in parts: finished results are in the ledger (results/ledger), an interrupted
+# training run resumes from its last checkpoint.
 #
 # Network sizes are the calibration's (so one grid run fits about an hour of this machine, and the
 # prior is the released results/priors/hop). Budgets come from the calibration curves by the rule in
@@ -45,16 +46,6 @@ tasks:
     seeds: [0, 1, 2]
     arms: [hop_pretrained, hop_scratch, hand_only_pretrained, diffusion, act]
     conditions: [nominal]
-  - task: hop_lift_throw
-    num_demos: [50]
-    seeds: [0]
-    arms: [hop_pretrained, hop_scratch, diffusion, act]
-    conditions: [nominal]
-  - task: hop_open_cabinet
-    num_demos: [50]
-    seeds: [0]
-    arms: [hop_pretrained, hop_scratch, diffusion, act]
-    conditions: [nominal]
   # the paper's real-robot table, simulated: Grasp & Drop and Grasp & Pour at its 15 demos on the point
   # cloud (3 seeds), then the paper's own setting, depth, on its three tasks: seed 0 first, then 1 and 2
   - task: hop_grasp_drop
@@ -81,6 +72,17 @@ tasks:
     num_demos: [50]
     seeds: [0]
     arms: [hop_depth_pretrained, diffusion_depth, hop_depth_scratch]
+    conditions: [nominal]
+  # the paper's two other simulated tasks, one seed, before the depth arms' seeds 1 and 2
+  - task: hop_lift_throw
+    num_demos: [50]
+    seeds: [0]
+    arms: [hop_pretrained, hop_scratch, diffusion, act]
+    conditions: [nominal]
+  - task: hop_open_cabinet
+    num_demos: [50]
+    seeds: [0]
+    arms: [hop_pretrained, hop_scratch, diffusion, act]
     conditions: [nominal]
   - task: hop_grasp_drop
     num_demos: [15]
