@@ -19,14 +19,22 @@ ROOT = Path(__file__).resolve().parents[1]
 RELEASE = ROOT / "results" / "priors" / "hop"
 
 
-def test_the_release_is_small_and_documented():
-    files = [p for p in RELEASE.rglob("*") if p.is_file()]
+@pytest.mark.parametrize("release", sorted(RELEASE.parent.iterdir()), ids=lambda p: p.name)
+def test_each_release_is_small_and_documented(release):
+    """Every released prior: weights without optimizer state, a few MB, and a card that says how to
+    finetune it, which ledger record it is and which encoder its object observation goes through."""
+    files = [p for p in release.rglob("*") if p.is_file()]
     assert {"config.json", "model.safetensors", "README.md", "ledger.json"} <= {p.name for p in files}
     assert sum(p.stat().st_size for p in files) < 5e6
-    assert not (RELEASE / "training_state").exists()
-    card = (RELEASE / "README.md").read_text()
-    assert "lerobot-train --policy.path=results/priors/hop" in card
-    assert json.loads((RELEASE / "ledger.json").read_text())["fingerprint"] in card
+    assert not (release / "training_state").exists()
+    card = (release / "README.md").read_text()
+    assert f"lerobot-train --policy.path=results/priors/{release.name}" in card
+    assert json.loads((release / "ledger.json").read_text())["fingerprint"] in card
+    config = json.loads((release / "config.json").read_text())
+    if config.get("object_observation") == "depth":
+        assert f"depth CNN {config['depth_channels']}" in card and "PointNet" not in card
+    else:
+        assert f"PointNet {config['pointnet_hidden_dims']}" in card
 
 
 def test_the_releases_arm_worked_where_the_tasks_start():

@@ -404,6 +404,16 @@ def _shown(path: Path) -> str:
         return path.as_posix()
 
 
+def _object_encoder(config: dict) -> str:
+    """The encoder a prior's object observation goes through, as its config sets it."""
+    if config.get("object_observation") == "depth":
+        return (
+            f"depth CNN {config.get('depth_channels')} "
+            f"(the image area-averaged by {config.get('depth_downsample', 1)})"
+        )
+    return f"PointNet {config.get('pointnet_hidden_dims')}"
+
+
 def model_card(folder: Path, record: dict, record_path: Path, corpus: dict | None) -> str:
     """A released prior's README: what it was trained on and how, and how to finetune it."""
     config = json.loads((folder / "config.json").read_text())
@@ -434,7 +444,7 @@ def model_card(folder: Path, record: dict, record_path: Path, corpus: dict | Non
         "## Network",
         "",
         f"- {config['dim_model']} wide, {config['n_layers']} layers, {config['n_heads']} heads, "
-        f"PointNet {config.get('pointnet_hidden_dims')}, {config['n_obs_steps']}-step context; {options}",
+        f"{_object_encoder(config)}, {config['n_obs_steps']}-step context; {options}",
         f"- files: {size / 1e6:.2f} MB (`model.safetensors`, `config.json`, the processors' stats)",
         "",
         "## Training",
