@@ -407,9 +407,11 @@ def _shown(path: Path) -> str:
 def _object_encoder(config: dict) -> str:
     """The encoder a prior's object observation goes through, as its config sets it."""
     if config.get("object_observation") == "depth":
+        images = {k: v["shape"] for k, v in config["input_features"].items() if v["type"] == "VISUAL"}
+        seen = ", ".join(f"`{k}` {'×'.join(map(str, shape))}" for k, shape in images.items())
         return (
-            f"depth CNN {config.get('depth_channels')} "
-            f"(the image area-averaged by {config.get('depth_downsample', 1)})"
+            f"depth CNN {config.get('depth_channels')} on {seen} "
+            f"(area-averaged by {config.get('depth_downsample', 1)})"
         )
     return f"PointNet {config.get('pointnet_hidden_dims')}"
 
