@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from lerobot_hop.experiment.__main__ import parse
+from lerobot_hop.experiment.config import PRIOR_OF_ARM
 from lerobot_hop.experiment.plan import BIN, ENV, build_plan, demos_unit, ledger_of
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -55,24 +56,27 @@ def test_the_releases_arm_worked_where_the_tasks_start():
 
 
 @pytest.mark.parametrize("scale", ["calibration", "cpu"])
-def test_a_fresh_clone_finetunes_the_release_instead_of_pretraining(scale, tmp_path, monkeypatch):
-    """With an empty output dir, the plan trains no prior: its pretrained arms read the release."""
+def test_a_fresh_clone_finetunes_the_releases_instead_of_pretraining(scale, tmp_path, monkeypatch):
+    """With an empty output dir, the plan trains no prior and builds no corpus: every pretrained arm
+    reads its prior's release."""
     monkeypatch.chdir(ROOT)
     cfg = parse([f"--scale={scale}", f"--output_dir={tmp_path}"])
     for task_runs in cfg.tasks:  # a seed no session ran: its BC runs are planned, whatever the ledger holds
         task_runs.seeds = [99]
     units, runs = build_plan(cfg)
     ledger = ledger_of(cfg, units, runs)
-    prior = next(u for u in units if u.name == "pretrain hop")
-    assert cfg.release_dir == Path("results/priors") and ledger.has(prior), (
-        "the grid would train another prior"
-    )
+    priors = [u for u in units if u.name.startswith("pretrain ")]
+    assert cfg.release_dir == Path("results/priors") and len(priors) == len(cfg.priors)
+    unreleased = [u.name for u in priors if not ledger.has(u)]
+    assert not unreleased, f"the grid would train these priors again: {unreleased}"
     to_run, _ = ledger.plan(units)
-    assert prior.workdir not in {u.workdir for u in to_run}
-    if cfg.priors == ["hop"]:  # no other prior reads the corpus: it is not rebuilt either
-        assert not any(u.name == "corpus" for u in to_run)
-    pretrained = [u for u in to_run if u.name.startswith("bc ") and " hop_pretrained " in u.name]
-    assert pretrained and all("--policy.path=results/priors/hop" in u.command for u in pretrained)
+    assert not [u.name for u in to_run if u.name.startswith(("pretrain ", "corpus"))]
+    finetunes = {
+        u.name: f"--policy.path=results/priors/{PRIOR_OF_ARM[u.name.split()[2]]}" in u.command
+        for u in to_run
+        if u.name.startswith("bc ") and u.name.split()[2] in PRIOR_OF_ARM
+    }
+    assert finetunes and all(finetunes.values()), finetunes
 
 
 def test_lerobot_train_finetunes_the_release(tmp_path):
