@@ -404,16 +404,18 @@ def _shown(path: Path) -> str:
         return path.as_posix()
 
 
-def _object_encoder(config: dict) -> str:
-    """The encoder a prior's object observation goes through, as its config sets it."""
-    if config.get("object_observation") == "depth":
-        images = {k: v["shape"] for k, v in config["input_features"].items() if v["type"] == "VISUAL"}
-        seen = ", ".join(f"`{k}` {'×'.join(map(str, shape))}" for k, shape in images.items())
-        return (
-            f"depth CNN {config.get('depth_channels')} on {seen} "
-            f"(area-averaged by {config.get('depth_downsample', 1)})"
-        )
-    return f"PointNet {config.get('pointnet_hidden_dims')}"
+def _object_encoder(folder: Path) -> str:
+    """The encoder a prior's object observation goes through, as the policy itself resolves it."""
+    from lerobot_hop.policies.hop.configuration_hop import HOPConfig  # lerobot only when a card is written
+
+    config = HOPConfig.from_pretrained(folder)
+    if config.uses_pointcloud:
+        return f"PointNet {config.pointnet_hidden_dims}"
+    key = config.object_feature_key
+    shape = "×".join(map(str, config.input_features[key].shape))
+    return (
+        f"depth CNN {config.depth_channels} on `{key}` {shape} (area-averaged by {config.depth_downsample})"
+    )
 
 
 def model_card(folder: Path, record: dict, record_path: Path, corpus: dict | None) -> str:
@@ -446,7 +448,7 @@ def model_card(folder: Path, record: dict, record_path: Path, corpus: dict | Non
         "## Network",
         "",
         f"- {config['dim_model']} wide, {config['n_layers']} layers, {config['n_heads']} heads, "
-        f"{_object_encoder(config)}, {config['n_obs_steps']}-step context; {options}",
+        f"{_object_encoder(folder)}, {config['n_obs_steps']}-step context; {options}",
         f"- files: {size / 1e6:.2f} MB (`model.safetensors`, `config.json`, the processors' stats)",
         "",
         "## Training",
