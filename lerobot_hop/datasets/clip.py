@@ -301,11 +301,14 @@ class HandObjectClip:
         """The standard path to retargeting: mirror a left hand if asked, resample, validate.
 
         Gaps are judged on the source frames: resampling marks every new frame that mixes an
-        interpolated one, which widens a gap by up to two output frames.
+        interpolated one, which widens a gap by up to two output frames. Gaps a lone observed
+        source frame kept apart can merge when no new frame lands on it, so the resampled clip is
+        judged again, allowed those two frames.
         """
         clip = self.mirror_to_right() if mirror_left and self.side == "left" else self
         clip.validate(fps=fps, max_gap_s=max_gap_s)
-        return clip.resample(fps).validate(fps=fps, max_gap_s=None)
+        widened = None if max_gap_s is None else max_gap_s + 2 / fps
+        return clip.resample(fps).validate(fps=fps, max_gap_s=widened)
 
     def _long_gaps(self, max_gap_s: float | None) -> list[Gap]:
         if max_gap_s is None:

@@ -1,6 +1,7 @@
 """Property test: any input to the clip model is either accepted or rejected with ClipError."""
 
 import numpy as np
+import pytest
 from dataset_helpers import box_points, hand_trajectory, object_trajectory
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -72,3 +73,18 @@ def test_every_input_is_accepted_or_rejected_with_clip_error(fields, mirror):
     assert out.hand_observed.shape == out.object_observed.shape == (out.num_frames,)
     assert all(gap.seconds <= 0.25 + 2 / 20 + 1e-9 for gap in out.gaps())  # judged before resampling
     assert np.all(np.isfinite(out.keypoints)) and np.all(np.diff(out.timestamps) > 0)
+
+
+def test_gaps_that_merge_in_resampling_are_rejected():
+    """Hypothesis found it: a hand seen in lone frames 0.23 s apart passes the source check, but no
+    20 Hz frame lands on the lone frames at 30 Hz, so its gaps merge into one of 0.45 s."""
+    t = 24
+    seen = np.zeros(t, dtype=bool)
+    seen[[2, 9, 16]] = True
+    clip = HandObjectClip(
+        keypoints=hand_trajectory(t), timestamps=np.arange(t) / 30.0, object_points=box_points(50),
+        object_pose=object_trajectory(t), side="right", hand_observed=seen, source=ClipSource("fuzz", "lone"),
+    )  # fmt: skip
+    assert all(gap.seconds <= 0.25 for gap in clip.gaps())
+    with pytest.raises(ClipError, match=r"hand unobserved for 0\.45 s"):
+        clip.prepare()
