@@ -16,6 +16,13 @@ loss columns say whether its curve follows fp32's (same seed, same batches).
     .venv/bin/python benchmarks/baselines.py --threads 1 --precisions fp32 --steps 100 \
         --arms hop_pretrained hop_scratch hand_only_pretrained diffusion act \
         --json results/bench/step_costs_cpu.json
+
+Each `--variant=FLAGS` times the same commands again with extra lerobot-train flags, a row each
+after the grid's command as it runs, so a cheaper size is priced against it:
+
+    .venv/bin/python benchmarks/baselines.py --threads 1 --precisions fp32 --steps 40 \
+        --arms diffusion_depth --variant=--policy.resize_shape=[32,32] --variant=--batch_size=32 \
+        --json results/bench/diffusion_depth_sizes_cpu.json
 """
 
 import argparse
@@ -58,6 +65,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--arms", nargs="+", default=list(ARMS))
     parser.add_argument("--precisions", nargs="+", choices=["fp32", "bf16"], default=["fp32", "bf16"])
+    parser.add_argument("--variant", action="append", default=[""], help="extra flags: a row each")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
@@ -79,25 +87,37 @@ def main() -> None:
             subprocess.run(demos.command, env=env, check=True, capture_output=True)
         rows = []
         training = {u.name: u for u in to_run}
-        for arm, name in zip(args.arms, wanted, strict=True):
-            for amp in [precision == "bf16" for precision in args.precisions]:
-                out = Path(tmp) / f"{arm}_{'amp' if amp else 'fp32'}"
-                command = [
-                    a if not a.startswith("--output_dir=") else f"--output_dir={out}"
-                    for a in training[name].command
-                ]
-                command += ["--trackio.enable=false", *(BF16 if amp else [])]
-                seconds, losses = train(command, env, Path(tmp) / f"{out.name}.log")
-                rows.append({"arm": arm, "bf16": amp, "s_per_step": seconds, "losses": losses})
+        runs_to_time = [
+            (arm, name, amp, index, variant)
+            for arm, name in zip(args.arms, wanted, strict=True)
+            for index, variant in enumerate(args.variant)
+            for amp in [precision == "bf16" for precision in args.precisions]
+        ]
+        for arm, name, amp, index, variant in runs_to_time:
+            out = Path(tmp) / f"{arm}_{'amp' if amp else 'fp32'}_{index}"
+            command = [
+                a if not a.startswith("--output_dir=") else f"--output_dir={out}"
+                for a in training[name].command
+            ]
+            command += ["--trackio.enable=false", *(BF16 if amp else []), *variant.split()]
+            seconds, losses = train(command, env, Path(tmp) / f"{out.name}.log")
+            row = {"arm": arm, "variant": variant, "bf16": amp, "s_per_step": seconds, "losses": losses}
+            rows.append(row)
     for row in rows:
-        fp32 = next((r for r in rows if r["arm"] == row["arm"] and not r["bf16"]), row)
+        same = [r for r in rows if r["arm"] == row["arm"]]
+        fp32 = next((r for r in same if r["variant"] == row["variant"] and not r["bf16"]), row)
+        grid = next(r for r in same if r["variant"] == args.variant[0] and r["bf16"] == row["bf16"])
+        row["vs_grid_command"] = grid["s_per_step"] / row["s_per_step"]
         row["speedup_vs_fp32"] = fp32["s_per_step"] / row["s_per_step"]
         pairs = list(zip(row["losses"], fp32["losses"], strict=False))
         row["max_loss_rel_diff_vs_fp32"] = max(abs(a - b) / abs(b) for a, b in pairs) if pairs else None
-    print(f"{'arm':<22} {'bf16':<8} {'s/step':>7} {'speed-up':>9} {'loss Δ vs fp32':>15}  losses")
+    width = max(len(r["variant"] or "(grid)") for r in rows)
+    print(f"{'arm':<22} {'variant':<{width}} {'bf16':<6} {'s/step':>7} {'speed-up':>9} {'vs grid':>8} "
+          f"{'loss Δ vs fp32':>15}  losses")  # fmt: skip
     for r in rows:
         losses = " ".join(f"{x:.3g}" for x in r["losses"])
-        print(f"{r['arm']:<22} {r['bf16']!s:<8} {r['s_per_step']:7.3f} {r['speedup_vs_fp32']:8.2f}x "
+        print(f"{r['arm']:<22} {r['variant'] or '(grid)':<{width}} {r['bf16']!s:<6} {r['s_per_step']:7.3f} "
+              f"{r['speedup_vs_fp32']:8.2f}x {r['vs_grid_command']:7.2f}x "
               f"{r['max_loss_rel_diff_vs_fp32']:14.1%}  {losses}")  # fmt: skip
     report = {
         "bf16_flags": BF16,

@@ -121,6 +121,21 @@ def test_jobs_run_independent_units_side_by_side_and_each_after_its_inputs(tmp_p
     assert (first.workdir / "threads").read_text() == "2"  # 4 cores / 2 jobs
 
 
+def test_an_exclusive_unit_runs_alone_on_every_core(tmp_path, monkeypatch):
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")  # as the grid is started: one thread a unit
+    monkeypatch.setattr("os.cpu_count", lambda: 4)
+    before = timed(tmp_path, "before")
+    alone = replace(timed(tmp_path, "alone"), exclusive=True)
+    after = timed(tmp_path, "after")
+    outcomes = run_units([before, alone, after], jobs=2)
+    assert [o.status for o in outcomes] == ["ran", "ran", "ran"]
+    (_, a1), (b0, b1), (c0, _) = interval(before), interval(alone), interval(after)
+    assert b0 >= a1  # waited for the unit running before it
+    assert c0 >= b1  # the unit after it was held back, though a job slot was free
+    assert (alone.workdir / "threads").read_text() == "4"
+    assert (after.workdir / "threads").read_text() == "1"
+
+
 def test_a_unit_another_process_runs_is_waited_for_never_cleared(tmp_path):
     unit = timed(tmp_path, "prior")
     dependant = timed(tmp_path, "bc", needs=(unit,))
@@ -515,6 +530,15 @@ def test_only_runs_the_named_units_and_what_they_need(tmp_path):
     assert not any("s0" in name or "scratch" in name or "hand_only" in name for name in one_run)
     with pytest.raises(SystemExit, match="no unit"):
         needed_by(units, ["pretrain nothing"])
+
+
+def test_only_the_exclusive_arms_training_runs_alone(tmp_path):
+    units, _ = build_plan(parse(["--scale=cpu", f"--output_dir={tmp_path}"]))
+    alone = {u.name for u in units if u.exclusive}
+    trained = {u.name for u in units if u.name.startswith("bc ") and " diffusion_depth " in u.name}
+    assert trained and alone == trained  # its evaluations and every other arm share the cores
+    with pytest.raises(ValueError, match="exclusive_arms: unknown arms"):
+        ExperimentConfig(exclusive_arms=["difusion_depth"])
 
 
 def test_report_only_runs_nothing_and_reports_what_finished(tmp_path):

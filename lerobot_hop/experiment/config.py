@@ -205,6 +205,9 @@ class ExperimentConfig:
     # units run at once (each as soon as its inputs are done; each unit's torch gets cores // jobs
     # threads): 2 keeps both cores of this machine busy through the grid's independent runs
     jobs: int = 1
+    # arms whose training runs alone on every core (`Unit.exclusive`): one whose run on one core would
+    # outlast a session, and so never finish where a session's end takes its checkpoints away
+    exclusive_arms: list[str] = field(default_factory=list)
     dry_run: bool = False  # print the plan (every command) and stop
     # run only the units whose names match one of these shell patterns (e.g. "pretrain *") and what
     # they need: a part of the grid while the rest waits (a prior to release, one arm's runs)
@@ -214,6 +217,9 @@ class ExperimentConfig:
     def __post_init__(self) -> None:
         if self.jobs < 1:
             raise ValueError(f"jobs must be >= 1, got {self.jobs}")
+        unknown = sorted(set(self.exclusive_arms) - set(ARMS))
+        if unknown:
+            raise ValueError(f"exclusive_arms: unknown arms {unknown}; choose from {ARMS}")
         if self.output_dir is None:
             self.output_dir = Path("outputs/experiment") / self.scale
         self.ledger_dir = self.ledger_dir or self.output_dir / "ledger"

@@ -93,7 +93,9 @@ def tested_checkpoint(run_dir: Path) -> Path:
     return run_dir / "selected" / "pretrained_model"
 
 
-def _train_unit(name: str, command: list[str], out: Path, needs: tuple[Unit, ...]) -> Unit:
+def _train_unit(
+    name: str, command: list[str], out: Path, needs: tuple[Unit, ...], exclusive: bool = False
+) -> Unit:
     """lerobot-train as a unit; an interrupted run goes on from its last checkpoint (--resume=true)."""
     train_config = checkpoint_in(out) / "train_config.json"
     resume = [
@@ -103,7 +105,10 @@ def _train_unit(name: str, command: list[str], out: Path, needs: tuple[Unit, ...
         f"--config_path={train_config}",
         "--resume=true",
     ]
-    return Unit(name, command, out, needs=needs, env=ENV, resume_command=resume, resume_marker=train_config)
+    return Unit(
+        name, command, out, needs, env=ENV, resume_command=resume, resume_marker=train_config,
+        exclusive=exclusive,
+    )  # fmt: skip
 
 
 def _train_command(
@@ -286,7 +291,8 @@ def bc_unit(
     repo_id = demos_repo_id(runs.task, num_demos, seed, observation_of(arm))
     training = cfg.training(arm)
     command = _train_command(cfg, training, init, demos.workdir, repo_id, out, seed, hop=not baseline)
-    return _train_unit(f"bc {runs.task} {arm} n{num_demos} s{seed}", command, out, needs)
+    name = f"bc {runs.task} {arm} n{num_demos} s{seed}"
+    return _train_unit(name, command, out, needs, exclusive=arm in cfg.exclusive_arms)
 
 
 def _eval_unit(

@@ -43,6 +43,8 @@ class Unit:
     resume_marker: Path | None = None
     ok_exit_codes: tuple[int, ...] = (0,)
     env: dict[str, str] = field(default_factory=dict)
+    # runs alone, on every core: a unit one core would take longer than a session to finish
+    exclusive: bool = False
 
     @property
     def log(self) -> Path:
@@ -223,6 +225,10 @@ def sigterm_exits() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+def _threads(count: int) -> dict[str, str]:
+    return {"OMP_NUM_THREADS": str(count), "MKL_NUM_THREADS": str(count)}
+
+
 def run_units(
     units: list[Unit],
     jobs: int = 1,
@@ -232,7 +238,9 @@ def run_units(
     """Run every unit, up to `jobs` at once, each as soon as its inputs are done; in plan order else.
 
     With jobs > 1 each unit's torch gets cores // jobs threads (OMP_NUM_THREADS, unless set): on a
-    small CPU, two processes each using every core slow each other down many times over. A unit
+    small CPU, two processes each using every core slow each other down many times over. An
+    `exclusive` unit waits for the running ones to end, holds back the units after it, and runs
+    alone with a torch thread per core (OMP_NUM_THREADS set or not). A unit
     another process is running (a part of the same grid started separately) is waited for, not
     cleared, and taken over if that process dies. `on_finish` sees each unit that ran here as soon
     as it ends (the ledger records it). `fingerprints` (by workdir) tell a unit's own earlier
@@ -243,8 +251,8 @@ def run_units(
     """
     env = {}
     if jobs > 1 and "OMP_NUM_THREADS" not in os.environ:
-        threads = str(max(1, (os.cpu_count() or 1) // jobs))
-        env = {"OMP_NUM_THREADS": threads, "MKL_NUM_THREADS": threads}
+        env = _threads(max(1, (os.cpu_count() or 1) // jobs))
+    alone = _threads(os.cpu_count() or 1)
     outcomes: dict[Path, Outcome] = {}
     pending, running, waiting_on = list(units), [], set()
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
@@ -269,9 +277,12 @@ def run_units(
             for unit in list(pending):
                 inputs_to_come = any(n.workdir in unresolved and not n.done.exists() for n in unit.needs)
                 fingerprint = (fingerprints or {}).get(unit.workdir)
-                if inputs_to_come or (len(running) >= jobs and not unit.finished(fingerprint)):
+                if not inputs_to_come and unit.exclusive and running and not unit.finished(fingerprint):
+                    break  # nothing after it starts until it has run
+                full = len(running) >= jobs or any(job.unit.exclusive for job in running)
+                if inputs_to_come or (full and not unit.finished(fingerprint)):
                     continue
-                started = start_unit(unit, env, fingerprint)
+                started = start_unit(unit, alone if unit.exclusive else env, fingerprint)
                 if isinstance(started, Running):
                     running.append(started)
                 elif started.status == "busy":

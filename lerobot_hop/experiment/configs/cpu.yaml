@@ -18,6 +18,11 @@
 # diffusion 5000 (5000 on grasp & lift, 2000 on open cabinet).
 scale: cpu
 jobs: 2
+# diffusion_depth's ResNet-18 takes 2.3 s a step on one thread here, 1.37 on two: its 5000 steps would
+# take 3.2 h on one core, longer than a session, so it trains alone on both (about 2 h; its
+# evaluations run two at a time as usual), first in each depth cell so that a session starting there
+# gives it both cores from its start. docs/experiments.md#the-depth-setting
+exclusive_arms: [diffusion_depth]
 output_dir: outputs/experiment/cpu
 publish_dir: results/cpu
 ledger_dir: results/ledger
@@ -61,17 +66,17 @@ tasks:
   - task: hop_grasp_drop
     num_demos: [15]
     seeds: [0]
-    arms: [hop_depth_pretrained, diffusion_depth, hop_depth_scratch]
+    arms: [diffusion_depth, hop_depth_pretrained, hop_depth_scratch]
     conditions: [nominal]
   - task: hop_grasp_pour
     num_demos: [15]
     seeds: [0]
-    arms: [hop_depth_pretrained, diffusion_depth, hop_depth_scratch]
+    arms: [diffusion_depth, hop_depth_pretrained, hop_depth_scratch]
     conditions: [nominal]
   - task: hop_grasp_lift
     num_demos: [50]
     seeds: [0]
-    arms: [hop_depth_pretrained, diffusion_depth, hop_depth_scratch]
+    arms: [diffusion_depth, hop_depth_pretrained, hop_depth_scratch]
     conditions: [nominal]
   # the paper's two other simulated tasks, one seed, before the depth arms' seeds 1 and 2
   - task: hop_lift_throw
@@ -87,15 +92,15 @@ tasks:
   - task: hop_grasp_drop
     num_demos: [15]
     seeds: [1, 2]
-    arms: [hop_depth_pretrained, diffusion_depth, hop_depth_scratch]
+    arms: [diffusion_depth, hop_depth_pretrained, hop_depth_scratch]
     conditions: [nominal]
   - task: hop_grasp_pour
     num_demos: [15]
     seeds: [1, 2]
-    arms: [hop_depth_pretrained, diffusion_depth, hop_depth_scratch]
+    arms: [diffusion_depth, hop_depth_pretrained, hop_depth_scratch]
     conditions: [nominal]
   - task: hop_grasp_lift
     num_demos: [50]
     seeds: [1, 2]
-    arms: [hop_depth_pretrained, diffusion_depth, hop_depth_scratch]
+    arms: [diffusion_depth, hop_depth_pretrained, hop_depth_scratch]
     conditions: [nominal]
