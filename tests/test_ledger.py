@@ -8,8 +8,10 @@ import shutil
 import sys
 from pathlib import Path
 
+import pytest
+
 from lerobot_hop.experiment.__main__ import parse
-from lerobot_hop.experiment.budget import MIN_STEPS, budget_from_curve, budget_over_curves
+from lerobot_hop.experiment.budget import MIN_STEPS, budget_from_curve, budget_over_curves, needs_more_steps
 from lerobot_hop.experiment.ledger import (
     Ledger,
     Result,
@@ -19,6 +21,7 @@ from lerobot_hop.experiment.ledger import (
     training_seconds,
 )
 from lerobot_hop.experiment.plan import build_plan, results_of
+from lerobot_hop.experiment.report import budget_check
 from lerobot_hop.experiment.units import Unit, run_units
 
 # a "training" that writes a checkpoint folder, and an "evaluation" that reads one and writes a score
@@ -191,6 +194,33 @@ def test_the_budget_rule_takes_the_first_checkpoint_near_the_best_smoothed_succe
     assert budget_from_curve(steps, [0.9, 0.9, 0.9, 0.9, 0.9, 0.9]) == (MIN_STEPS, False)
     # still rising at the end: the whole run, flagged
     assert budget_from_curve(steps, [0.0, 0.1, 0.2, 0.3, 0.5, 0.7]) == (6000, True)
+
+
+def test_a_run_was_too_short_only_if_it_was_still_climbing_past_the_rules_tolerance():
+    steps = list(range(1000, 6000, 1000))
+    # smoothed 0.05, 0.1, 0.2, 0.4, 0.6: only the last checkpoint is within 0.1 of the best
+    assert needs_more_steps(steps, [0.0, 0.1, 0.2, 0.3, 0.9])
+    # best at the end but level within the tolerance since step 3000: a plateau, not a climb
+    assert not needs_more_steps(steps, [0.2, 0.8, 0.9, 0.9, 1.0])
+    assert not needs_more_steps(steps, [0.9, 0.9, 0.5, 0.4, 0.3])
+
+
+def test_the_budget_check_averages_a_cells_seeds_and_decides_once_all_are_in():
+    def curve(seed: int, successes: list[float]) -> list[dict]:
+        cell = {"task": "hop_grasp_drop", "arm": "act", "num_demos": 15, "seed": seed}
+        return [{**cell, "step": 1000 * (i + 1), "success_rate": x} for i, x in enumerate(successes)]
+
+    climbing, slower = [0.0, 0.0, 0.1, 0.2, 0.9], [0.0, 0.2, 0.2, 0.2, 0.7]
+    planned = {("hop_grasp_drop", "act", 15): {0, 1}}
+    # seed 0 alone climbs to its end; so does its mean with seed 1 (smoothed .05, .08, .15, .38, .5)
+    [one] = budget_check(curve(0, climbing), planned)
+    assert one["needs_more_steps"] and not one["complete"] and one["seeds"] == [0]
+    [both] = budget_check(curve(0, climbing) + curve(1, slower), planned)
+    assert both["complete"] and both["mean_success"] == pytest.approx([0.0, 0.1, 0.15, 0.2, 0.8])
+    assert both["needs_more_steps"] and both["rule_step"] == 5000
+    # averaged with a seed that plateaus early and high, the cell is level within the tolerance
+    [level] = budget_check(curve(0, climbing) + curve(1, [0.9, 1.0, 1.0, 1.0, 1.0]), planned)
+    assert not level["needs_more_steps"]
 
 
 def test_an_arms_budget_covers_its_latest_plateau_over_its_tasks():

@@ -40,14 +40,24 @@ def smoothed(successes: list[float], window: int = WINDOW) -> list[float]:
     return [float(np.mean(successes[max(0, i - half) : i + half + 1])) for i in range(len(successes))]
 
 
+def first_near_best(steps: list[int], curve: list[float]) -> int:
+    """The first checkpoint step whose smoothed success is within `TOLERANCE` of the curve's best."""
+    best = max(curve)
+    # "within TOLERANCE" includes exactly TOLERANCE (success rates come in tenths: ties are common)
+    return next(step for step, value in zip(steps, curve, strict=True) if value >= best - TOLERANCE - 1e-9)
+
+
 def budget_from_curve(steps: list[int], successes: list[float]) -> tuple[int, bool]:
     """(the budget, whether the curve was still rising at its end) by the rule above."""
     curve = smoothed(successes)
-    best = max(curve)
-    # "within TOLERANCE" includes exactly TOLERANCE (success rates come in tenths: ties are common)
-    reached = next(step for step, value in zip(steps, curve, strict=True) if value >= best - TOLERANCE - 1e-9)
-    rising = curve.index(best) == len(curve) - 1 and curve[-1] > curve[0]
-    return (steps[-1] if rising else max(reached, MIN_STEPS)), rising
+    rising = curve.index(max(curve)) == len(curve) - 1 and curve[-1] > curve[0]
+    return (steps[-1] if rising else max(first_near_best(steps, curve), MIN_STEPS)), rising
+
+
+def needs_more_steps(steps: list[int], successes: list[float]) -> bool:
+    """Whether a run's budget was too short by the same rule: only its last checkpoint comes within
+    `TOLERANCE` of its best smoothed success, so it was still climbing when training stopped."""
+    return first_near_best(steps, smoothed(successes)) == steps[-1]
 
 
 def budget_over_curves(found: list[tuple[list[int], list[float]]]) -> tuple[int, bool]:

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import binomtest
 
+from lerobot_hop.experiment.budget import first_near_best, needs_more_steps, smoothed
 from lerobot_hop.experiment.config import (
     ARMS,
     BASELINE_ARMS,
@@ -198,6 +199,48 @@ def paired_tests(entries: list[dict]) -> list[dict]:
     return tests
 
 
+def budget_check(validation: list[dict], planned_seeds: dict[tuple, set[int]]) -> list[dict]:
+    """Per cell (task, arm, demos): its validation success averaged over its seeds at each checkpoint
+    they all reached, smoothed as the budget rule smooths, the rule's step on that curve and whether
+    the budget was too short by it (`budget.needs_more_steps`). `complete` once every seed the config
+    plans for the cell is in: the extension rule (docs/experiments.md#budgets-on-the-other-tasks)
+    decides on complete cells only."""
+    curves: dict[tuple, dict[int, dict[int, float]]] = defaultdict(lambda: defaultdict(dict))
+    for v in validation:
+        curves[(v["task"], v["arm"], v["num_demos"])][v["seed"]][v["step"]] = v["success_rate"]
+    checks = []
+    for (task, arm, demos), by_seed in sorted(curves.items(), key=lambda kv: _row_order(*kv[0], "nominal")):
+        steps = sorted(set.intersection(*(set(curve) for curve in by_seed.values())))
+        if len(steps) < 2:
+            continue
+        mean = [float(np.mean([curve[step] for curve in by_seed.values()])) for step in steps]
+        checks.append(
+            {
+                "task": task,
+                "arm": arm,
+                "num_demos": demos,
+                "seeds": sorted(by_seed),
+                "steps": steps,
+                "mean_success": mean,
+                "smoothed_success": smoothed(mean),
+                "rule_step": first_near_best(steps, smoothed(mean)),
+                "needs_more_steps": needs_more_steps(steps, mean),
+                "complete": planned_seeds.get((task, arm, demos), set()) <= set(by_seed),
+            }
+        )
+    return checks
+
+
+def planned_seeds(cfg: ExperimentConfig) -> dict[tuple, set[int]]:
+    """(task, arm, demos) -> the seeds the config plans for that cell, over all its task entries."""
+    planned: dict[tuple, set[int]] = defaultdict(set)
+    for runs in cfg.tasks:
+        for arm in runs.arms:
+            for demos in runs.num_demos:
+                planned[(runs.task, arm, demos)] |= set(runs.seeds)
+    return planned
+
+
 # The paper's real-robot table (BC finetuning of its depth prior, success over 20 rollouts): per task,
 # its demos and each method's score. Its ImageNet columns need ImageNet-pretrained weights, which
 # nothing here may download, so only HOP and Diffusion Policy have simulated counterparts.
@@ -368,6 +411,41 @@ def _per_run(results: dict) -> list[str]:
     return lines
 
 
+def _budget_check_table(checks: list[dict]) -> list[str]:
+    """The budget check per cell, and per task whether its complete cells ask for longer runs."""
+    if not checks:
+        return []
+    lines = [
+        "",
+        "Budget check: each cell's validation success averaged over its seeds per checkpoint, smoothed over "
+        "each checkpoint and its neighbours; the rule's step is the first within 10 points of the best, as "
+        "the budget rule reads a calibration curve. A cell whose rule's step is its last checkpoint was "
+        "still climbing; a task with such a complete cell (every planned seed in) trains every arm longer "
+        "(docs/experiments.md#budgets-on-the-other-tasks).",
+        "",
+    ]
+    lines += _header(
+        "task", "demos", "arm", "seeds", "smoothed validation", "rule's step", "still climbing", "complete"
+    )  # fmt: skip
+    for c in checks:
+        curve = "/".join(f"{x:.0%}" for x in c["smoothed_success"])
+        seeds = ", ".join(map(str, c["seeds"]))
+        lines.append(
+            f"| {c['task']} | {c['num_demos']} | {c['arm']} | {seeds} | {curve} | {c['rule_step']} | "
+            f"{'yes' if c['needs_more_steps'] else 'no'} | {'yes' if c['complete'] else 'no'} |"
+        )
+    for task in sorted({c["task"] for c in checks}):
+        cells = [c for c in checks if c["task"] == task]
+        climbing = sorted({c["arm"] for c in cells if c["complete"] and c["needs_more_steps"]})
+        if climbing:
+            verdict = f"still climbing ({', '.join(climbing)}): every arm on it trains longer"
+        else:
+            waiting = any(not c["complete"] for c in cells)
+            verdict = "no complete cell still climbing" + ("; cells still to complete" if waiting else "")
+        lines.append(f"- {task}: {verdict}")
+    return lines
+
+
 def markdown(cfg: ExperimentConfig, results: dict) -> str:
     lines = [
         f"# HOP BC experiment — scale `{cfg.scale}`",
@@ -415,6 +493,7 @@ def markdown(cfg: ExperimentConfig, results: dict) -> str:
                 f"| {task} | {demos} | {cost[(task, demos)]:.2f} | {arm} | {priced[(task, arm, demos)]} "
                 f"| {steps} | {_cell(s)} |"
             )
+    lines += _budget_check_table(results.get("budget_check", []))
     if results["paired"]:
         lines += [
             "",
@@ -585,6 +664,7 @@ def write_report(cfg: ExperimentConfig, ledger: Ledger, runs: list[Run]) -> dict
     results["paired"] = paired_tests(results["runs"])
     step_costs = benchmarked_step_costs(cfg.step_costs) if cfg.step_costs else None
     results["equal_compute"] = equal_compute(ledger, runs, step_costs)
+    results["budget_check"] = budget_check(results["validation"], planned_seeds(cfg))
     results["summary"] = [
         {"task": task, "arm": arm, "observation": observation_of(arm), "num_demos": n, "condition": c, **v}
         for (task, arm, n, c), v in summarise(results["runs"]).items()
