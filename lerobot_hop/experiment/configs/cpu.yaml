@@ -2,7 +2,7 @@
 # checkpoint every 1000 steps, each is scored on 10 validation episodes (their own seeds), and the
 # best (`lerobot_hop.experiment.select`) is tested on 50 episodes. Listed in the order it runs: grasp
 # & lift at 50 demos (every arm, 3 seeds), then at 10 demos, then grasp & drop and grasp & pour (15
-# demos) on the point cloud, then the depth arms on those two and grasp & lift (seed 0), then lift &
+# demos) on the point cloud (seed 0 of both, then seeds 1 and 2), then the depth arms on those two and grasp & lift (seed 0), then lift &
 # throw and open cabinet, then the depth arms' seeds 1 and 2; each run's other conditions follow its
 # nominal test. Runs in parts: finished results are in the ledger (results/ledger), an interrupted
 # training run resumes from its last checkpoint.
@@ -52,15 +52,26 @@ tasks:
     arms: [hop_pretrained, hop_scratch, hand_only_pretrained, diffusion, act]
     conditions: [nominal]
   # the paper's real-robot table, simulated: Grasp & Drop and Grasp & Pour at its 15 demos on the point
-  # cloud (3 seeds), then the paper's own setting, depth, on its three tasks: seed 0 first, then 1 and 2
+  # cloud (seed 0 of both first, so each task's first look comes early, then seeds 1 and 2), then the
+  # paper's own setting, depth, on its three tasks: seed 0 first, then 1 and 2
   - task: hop_grasp_drop
     num_demos: [15]
-    seeds: [0, 1, 2]
+    seeds: [0]
     arms: [hop_pretrained, hop_scratch, diffusion, act]
     conditions: [nominal]
   - task: hop_grasp_pour
     num_demos: [15]
-    seeds: [0, 1, 2]
+    seeds: [0]
+    arms: [hop_pretrained, hop_scratch, diffusion, act]
+    conditions: [nominal]
+  - task: hop_grasp_drop
+    num_demos: [15]
+    seeds: [1, 2]
+    arms: [hop_pretrained, hop_scratch, diffusion, act]
+    conditions: [nominal]
+  - task: hop_grasp_pour
+    num_demos: [15]
+    seeds: [1, 2]
     arms: [hop_pretrained, hop_scratch, diffusion, act]
     conditions: [nominal]
   - task: hop_grasp_drop
