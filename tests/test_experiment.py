@@ -11,6 +11,7 @@ import sys
 import threading
 import time
 from dataclasses import asdict, replace
+from importlib.metadata import version
 from pathlib import Path
 
 import draccus
@@ -21,8 +22,10 @@ import torch
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies import ACTConfig, DiffusionConfig  # noqa: F401  (registers their config types)
 from lerobot.processor import PolicyProcessorPipeline
+from packaging.version import Version
 
 from lerobot_hop.envs.configs import CONDITION_FLAGS, GYM_TASKS
+from lerobot_hop.envs.record import make_task_env
 from lerobot_hop.experiment.__main__ import parse
 from lerobot_hop.experiment.config import (
     ARMS,
@@ -42,6 +45,7 @@ from lerobot_hop.experiment.report import (
     equal_compute,
     markdown,
     mcnemar,
+    milestones,
     paired_tests,
     wilson,
 )
@@ -417,6 +421,20 @@ def test_paired_tests_pair_the_same_seed_and_episode():
     assert (tests["diffusion"]["pairs"], tests["diffusion"]["seeds"]) == (3, [0])
 
 
+def test_milestones_pool_the_seeds_that_recorded_them_most_reached_first():
+    def entry(seed: int, successes: list[bool], reached: dict | None) -> dict:
+        return {**report_entry("act", seed, successes), **({"milestones": reached} if reached else {})}
+
+    first = {"in_bucket": [False, True], "lifted": [True, True], "touched": [True, True]}
+    second = {"in_bucket": [False, False], "lifted": [False, True], "touched": [True, True]}
+    # seed 2: a LeRobot 0.6 record, without milestones, left out of the pool
+    entries = [entry(0, [False, True], first), entry(1, [False, False], second), entry(2, [True, True], None)]
+    [cell] = milestones(entries)
+    assert (cell["seeds"], cell["episodes"]) == ([0, 1], 4)
+    assert cell["reached"] == {"touched": 1.0, "lifted": 0.75, "in_bucket": 0.25, "success": 0.25}
+    assert list(cell["reached"]) == ["touched", "lifted", "in_bucket", "success"]
+
+
 def test_each_arm_is_paired_with_the_hop_arm_that_observes_the_same():
     entries = [report_entry("hop_pretrained", 0, [True, True, False, False]),
                report_entry("diffusion", 0, [True, False, False, False]),
@@ -777,6 +795,13 @@ def test_ci_scale_end_to_end_then_cached(tmp_path):
             videos = sorted((unit.workdir / "videos").rglob("*.mp4"))
             assert len(videos) == cfg.eval.filmed_episodes and all(v.stat().st_size > 0 for v in videos)
         assert not (run.validations[10].workdir / "videos").exists()
+    if Version(version("lerobot")) >= Version("0.7"):  # lerobot-eval keeps the env's milestones
+        for entry in results["runs"]:
+            env = make_task_env(entry["task"])
+            env.reset(seed=0)
+            assert set(entry["milestones"]) == set(env.unwrapped.reached), entry["arm"]
+            env.close()
+        assert {(c["arm"], c["condition"]) for c in results["milestones"]} == expected
     units, _ = build_plan(cfg)
     stamps = {u.done: u.done.stat().st_mtime_ns for u in units}
     second = subprocess.run(command, capture_output=True, text=True, timeout=600)

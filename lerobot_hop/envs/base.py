@@ -4,14 +4,17 @@ A task (in dm_control's split) is a scene builder plus per-episode logic. Subcla
 `_build_scene(spec, variant)` (add their bodies to the robot scene), `_variants()` (the distinct
 compiled models, e.g. one per YCB object), `_on_activate()` (cache ids; set `points_body`, the
 body carrying the tracked point cloud), `_initialize_episode(rng)`, `_local_points()` and
-`_evaluate()` (dense reward, and whether the success condition holds this step). The base counts
-consecutive success steps, so "hold for N steps" criteria need no per-task code.
+`_evaluate()` (dense reward, whether the success condition holds this step, and the task's milestones
+holding now). The base counts consecutive success steps, so "hold for N steps" criteria need no
+per-task code, and reports which milestones an episode has reached so far as `info["metrics"]`:
+LeRobot >= 0.7's lerobot-eval keeps each episode's last metrics in its eval_info.json, so a test
+says where its failed episodes stopped (touched, lifted, ...), not only that they failed.
 """
 
 from __future__ import annotations
 
 import abc
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
@@ -55,6 +58,8 @@ class StepResult:
     reward: float
     success_now: bool
     terms: dict[str, float]
+    # the task's stages on the way to success that hold now, in task order (e.g. touched, lifted)
+    milestones: dict[str, bool] = field(default_factory=dict)
 
 
 class HopTaskEnv(gym.Env, abc.ABC):
@@ -178,6 +183,7 @@ class HopTaskEnv(gym.Env, abc.ABC):
         self.succeeded = False
         self.episodes_started += 1
         result = self._evaluate()
+        self.reached = dict.fromkeys(result.milestones, False)
         return self._observation(), self._info(result)
 
     def step(self, action: np.ndarray):
@@ -190,6 +196,8 @@ class HopTaskEnv(gym.Env, abc.ABC):
         result = self._evaluate()
         self.success_streak = self.success_streak + 1 if result.success_now else 0
         self.succeeded = self.success_streak >= self.config.success_hold_steps
+        for name, now in result.milestones.items():
+            self.reached[name] = self.reached.get(name, False) or now
         return self._observation(), result.reward, self.succeeded, False, self._info(result)
 
     def render(self) -> np.ndarray:
@@ -274,7 +282,10 @@ class HopTaskEnv(gym.Env, abc.ABC):
         return self._renderers[key]
 
     def _info(self, result: StepResult) -> dict[str, Any]:
-        return {"is_success": bool(self.succeeded), "variant": self.variant, **result.terms}
+        """The step's reward terms, and under "metrics" each milestone as 1.0 once the episode reached it."""
+        metrics = {f"reached_{name}": float(done) for name, done in self.reached.items()}
+        info = {"is_success": bool(self.succeeded), "variant": self.variant, **result.terms}
+        return {**info, "metrics": metrics}
 
     # --- helpers shared by the tasks ----------------------------------------------------------
 

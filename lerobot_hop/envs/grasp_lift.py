@@ -146,7 +146,8 @@ class GraspLiftEnv(HopTaskEnv):
             "r_velocity": -cfg.velocity_weight * self.joint_velocity_penalty(),
         }
 
-    def _goal_terms(self, centre: np.ndarray, lifted: bool) -> tuple[dict[str, float], bool]:
+    def _goal_terms(self, centre: np.ndarray, lifted: bool) -> tuple[dict[str, float], bool, dict[str, bool]]:
+        """(the goal's reward terms, whether its success condition holds, its milestones holding now)."""
         cfg = self.config
         distance = float(np.linalg.norm(centre - self.goal))
         near = distance < cfg.success_radius
@@ -155,12 +156,15 @@ class GraspLiftEnv(HopTaskEnv):
             "r_goal": -cfg.goal_weight * distance if lifted else -cfg.goal_weight * 0.5,
             "r_goal_bonus": cfg.goal_bonus * near,
         }
-        return terms, near
+        return terms, near, {"at_goal": near}
 
     def _evaluate(self) -> StepResult:
         centre = self.object_centre()
         terms = self._grasp_terms(centre)
-        goal_terms, success = self._goal_terms(centre, terms["lift"] > self.config.lift_cap)
+        lifted = terms["lift"] > self.config.lift_cap
+        goal_terms, success, goal_milestones = self._goal_terms(centre, lifted)
         terms.update(goal_terms)
         reward = sum(v for k, v in terms.items() if k.startswith("r_"))
-        return StepResult(float(reward), success, terms)
+        touched = len(self.robot_contacts(self.object_geoms)) > 0
+        milestones = {"touched": touched, "lifted": lifted, **goal_milestones}
+        return StepResult(float(reward), success, terms, milestones)

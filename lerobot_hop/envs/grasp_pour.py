@@ -74,7 +74,7 @@ class GraspPourEnv(LiftThrowEnv):
         cosine = self.bottle_axis() @ to_bowl / max(np.linalg.norm(to_bowl), 1e-9)
         return float(np.arccos(np.clip(cosine, -1.0, 1.0)))
 
-    def _goal_terms(self, centre: np.ndarray, lifted: bool) -> tuple[dict[str, float], bool]:
+    def _goal_terms(self, centre: np.ndarray, lifted: bool) -> tuple[dict[str, float], bool, dict[str, bool]]:
         cfg = self.config
         self._was_lifted = self._was_lifted or lifted
         cap = self.cap_position()
@@ -91,7 +91,7 @@ class GraspPourEnv(LiftThrowEnv):
             - cfg.pour_weight * (angle / np.pi if self._was_lifted else 1.0),
             "r_goal_bonus": cfg.pour_bonus * pouring,
         }
-        return terms, pouring
+        return terms, pouring, {"over_bowl": above, "tipped": tipped, "pouring": pouring}
 
     def _task_state(self) -> np.ndarray:
         cap = self.cap_position()

@@ -76,7 +76,7 @@ class LiftThrowEnv(GraspLiftEnv):
         horizontal = float(np.linalg.norm(centre[:2] - self.bucket_centre[:2]))
         return horizontal < cfg.bucket_radius and centre[2] < cfg.bucket_height
 
-    def _goal_terms(self, centre: np.ndarray, lifted: bool) -> tuple[dict[str, float], bool]:
+    def _goal_terms(self, centre: np.ndarray, lifted: bool) -> tuple[dict[str, float], bool, dict[str, bool]]:
         cfg = self.config
         self._was_lifted = self._was_lifted or lifted
         distance = float(np.linalg.norm(centre[:2] - self.bucket_centre[:2]))
@@ -88,7 +88,7 @@ class LiftThrowEnv(GraspLiftEnv):
             "r_goal": -cfg.bucket_weight * (distance if self._was_lifted else 0.5),
             "r_goal_bonus": cfg.bucket_bonus * inside,
         }
-        return terms, resting
+        return terms, resting, {"in_bucket": inside}
 
     def _task_state(self) -> np.ndarray:
         return np.concatenate([super()._task_state(), self.bucket_centre - self.object_centre()])

@@ -146,6 +146,7 @@ class OpenCabinetEnv(HopTaskEnv):
         self._slide_qpos = self.model.joint("drawer_slide").qposadr[0]
         self._slide_dof = self.model.joint("drawer_slide").dofadr[0]
         self.points_body = self.drawer_body
+        self.drawer_geoms = np.flatnonzero(self.model.geom_bodyid == self.drawer_body)
 
     def _local_points(self) -> np.ndarray:
         return self._points
@@ -184,4 +185,8 @@ class OpenCabinetEnv(HopTaskEnv):
             "r_velocity": -cfg.velocity_weight * self.joint_velocity_penalty(),
         }
         reward = sum(v for k, v in terms.items() if k.startswith("r_"))
-        return StepResult(float(reward), success, terms)
+        milestones = {
+            "touched": len(self.robot_contacts(self.drawer_geoms)) > 0,
+            "half_open": fraction >= cfg.open_fraction / 2,
+        }
+        return StepResult(float(reward), success, terms, milestones)

@@ -127,11 +127,13 @@ def training_seconds(log: Path, log_freq: int) -> float | None:
 
 
 def episodes(info_path: Path) -> dict:
-    """Per-episode outcomes, in episode (seed) order, from lerobot-eval's eval_info.json."""
+    """Per-episode outcomes, in episode (seed) order, from lerobot-eval's eval_info.json; with
+    LeRobot >= 0.7 also the task's milestones each episode reached (`milestones`: name -> one bool
+    per episode, from the env's `info["metrics"]`, as lerobot-eval keeps them per episode)."""
     info = json.loads(info_path.read_text())
     metrics = [task["metrics"] for task in info["per_task"]]
     overall = info["overall"]
-    return {
+    outcome = {
         "successes": [bool(s) for m in metrics for s in m["successes"]],
         "max_rewards": [float(r) for m in metrics for r in m["max_rewards"]],
         "sum_rewards": [float(r) for m in metrics for r in m["sum_rewards"]],
@@ -140,6 +142,11 @@ def episodes(info_path: Path) -> dict:
         "avg_max_reward": overall["avg_max_reward"],
         "avg_sum_reward": overall["avg_sum_reward"],
     }
+    reached = [e.get("metrics") or {} for m in metrics for e in m.get("per_episode", [])]
+    names = [k.removeprefix("reached_") for k in (reached[0] if reached else {}) if k.startswith("reached_")]
+    if names and len(reached) == len(outcome["successes"]):
+        outcome["milestones"] = {n: [bool(e.get(f"reached_{n}", 0.0)) for e in reached] for n in names}
+    return outcome
 
 
 def environment(threads: str | None = None) -> dict:

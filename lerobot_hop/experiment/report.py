@@ -65,6 +65,7 @@ def _test_entry(ledger: Ledger, run: Run, unit: Unit) -> dict | None:
         "final_train_loss": train.get("final_loss"),
         "device": test["device"],
         "fingerprint": test["fingerprint"],
+        **({"milestones": test["milestones"]} if "milestones" in test else {}),
     }
 
 
@@ -197,6 +198,36 @@ def paired_tests(entries: list[dict]) -> list[dict]:
                 }
             )
     return tests
+
+
+def milestones(entries: list[dict]) -> list[dict]:
+    """Per cell (task, arm, demos, condition): the share of its test episodes, pooled over the seeds
+    whose records have them, that reached each of the task's milestones, most reached first (stages
+    on the way to success: lerobot-eval keeps their names sorted, not in the task's order), then
+    success: where the failed episodes stopped."""
+    groups: dict[tuple, list[dict]] = defaultdict(list)
+    for e in entries:
+        if e.get("milestones"):
+            groups[(e["task"], e["arm"], e["num_demos"], e["condition"])].append(e)
+    cells = []
+    for (task, arm, demos, condition), group in sorted(groups.items(), key=lambda kv: _row_order(*kv[0])):
+        names = list(group[0]["milestones"])
+        episodes = sum(len(e["successes"]) for e in group)
+        shares = {n: sum(sum(e["milestones"].get(n, [])) for e in group) / episodes for n in names}
+        reached = dict(sorted(shares.items(), key=lambda kv: -kv[1]))
+        success = sum(sum(e["successes"]) for e in group) / episodes
+        cells.append(
+            {
+                "task": task,
+                "arm": arm,
+                "num_demos": demos,
+                "condition": condition,
+                "seeds": sorted(e["seed"] for e in group),
+                "episodes": episodes,
+                "reached": {**reached, "success": success},
+            }
+        )
+    return cells
 
 
 def budget_check(validation: list[dict], planned_seeds: dict[tuple, set[int]]) -> list[dict]:
@@ -411,6 +442,28 @@ def _per_run(results: dict) -> list[str]:
     return lines
 
 
+def _milestones_table(cells: list[dict]) -> list[str]:
+    """Where each cell's test episodes stopped: the share reaching each milestone, in order."""
+    if not cells:
+        return []
+    lines = [
+        "",
+        "Where the test episodes stop: the share of a cell's test episodes that reached each of the task's "
+        'milestones (recorded by lerobot-eval from the env\'s `info["metrics"]`, LeRobot >= 0.7), then '
+        "success; pooled over the seeds whose records have them.",
+        "",
+        *_header("task", "arm", "demos", "condition", "seeds × episodes", "milestones reached"),
+    ]
+    for c in cells:
+        stages = " → ".join(f"{name} {share:.0%}" for name, share in c["reached"].items())
+        per_seed = c["episodes"] // len(c["seeds"])
+        lines.append(
+            f"| {c['task']} | {c['arm']} | {c['num_demos']} | {c['condition']} | "
+            f"{len(c['seeds'])}×{per_seed} | {stages} |"
+        )
+    return lines
+
+
 def _budget_check_table(checks: list[dict]) -> list[str]:
     """The budget check per cell, and per task whether its complete cells ask for longer runs."""
     if not checks:
@@ -493,6 +546,7 @@ def markdown(cfg: ExperimentConfig, results: dict) -> str:
                 f"| {task} | {demos} | {cost[(task, demos)]:.2f} | {arm} | {priced[(task, arm, demos)]} "
                 f"| {steps} | {_cell(s)} |"
             )
+    lines += _milestones_table(results.get("milestones", []))
     lines += _budget_check_table(results.get("budget_check", []))
     if results["paired"]:
         lines += [
@@ -664,6 +718,7 @@ def write_report(cfg: ExperimentConfig, ledger: Ledger, runs: list[Run]) -> dict
     results["paired"] = paired_tests(results["runs"])
     step_costs = benchmarked_step_costs(cfg.step_costs) if cfg.step_costs else None
     results["equal_compute"] = equal_compute(ledger, runs, step_costs)
+    results["milestones"] = milestones(results["runs"])
     results["budget_check"] = budget_check(results["validation"], planned_seeds(cfg))
     results["summary"] = [
         {"task": task, "arm": arm, "observation": observation_of(arm), "num_demos": n, "condition": c, **v}

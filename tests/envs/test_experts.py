@@ -30,8 +30,20 @@ def success_rate(env_type: str, seeds: range, **kwargs) -> float:
 
 
 @pytest.mark.parametrize("env_type", sorted(EXPERTS))
-def test_expert_solves_a_few_episodes(env_type):
-    assert success_rate(env_type, range(100, 103)) >= 2 / 3
+def test_expert_solves_a_few_episodes_through_every_milestone(env_type):
+    """The milestones lerobot-eval records (`info["metrics"]`) are stages on the way: an episode the
+    expert solves has reached every one of them."""
+    env = gym.make(gym_id(env_type))
+    expert = EXPERTS[env_type]()
+    solved = []
+    for seed in range(100, 103):
+        episode = run_expert_episode(env, expert, seed)
+        if episode.success:
+            reached = env.unwrapped.reached
+            assert reached and all(reached.values()), (seed, reached)
+        solved.append(episode.success)
+    env.close()
+    assert sum(solved) >= 2
 
 
 def test_expert_grasps_every_training_object():

@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+from importlib.metadata import version
 from pathlib import Path
 
 import draccus
@@ -19,11 +20,13 @@ from lerobot.configs import FeatureType, NormalizationMode, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.envs.factory import make_env, make_env_config, make_env_pre_post_processors
 from lerobot.envs.utils import env_to_policy_features, preprocess_observation
+from packaging.version import Version
 
 import lerobot_hop  # noqa: F401  (registers the env types)
 from lerobot_hop.envs.configs import GYM_TASKS
 from lerobot_hop.envs.experts import OpenCabinetExpert
 from lerobot_hop.envs.record import make_task_env, run_expert_episode
+from lerobot_hop.experiment.ledger import episodes
 from lerobot_hop.features import ACTION, DEPTH_IMAGE, ENVIRONMENT_STATE, STATE, dataset_features
 from lerobot_hop.robot import NUM_JOINTS
 
@@ -201,6 +204,14 @@ def test_lerobot_eval_runs_end_to_end(env_type, eval_runs):
     assert len(overall["video_paths"]) == 2 and all(
         Path(p).stat().st_size > 0 for p in overall["video_paths"]
     )
+    if Version(version("lerobot")) >= Version("0.7"):  # it keeps each episode's info["metrics"]
+        env = make_task_env(env_type)
+        env.reset(seed=0)
+        names = set(env.unwrapped.reached)
+        env.close()
+        reached = episodes(out / "eval_info.json")["milestones"]
+        assert names and set(reached) == names
+        assert all(len(episode) == 2 for episode in reached.values())
 
 
 def test_record_demos_writes_successful_episodes(tmp_path):

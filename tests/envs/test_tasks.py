@@ -99,6 +99,8 @@ def test_trivial_policies_do_not_succeed(env_type, policy, make_env):
         _, reward, terminated, _, info = env.step(action)
         assert np.isfinite(reward)
         assert not info["is_success"] and not terminated
+    if policy == "hold":  # the hand stays up at its ready pose: it reaches nothing
+        assert info["metrics"] and not any(info["metrics"].values()), info["metrics"]
 
 
 def test_object_sets_and_collision_hulls(make_env):
