@@ -245,6 +245,7 @@ def budget_check(validation: list[dict], planned_seeds: dict[tuple, set[int]]) -
         if len(steps) < 2:
             continue
         mean = [float(np.mean([curve[step] for curve in by_seed.values()])) for step in steps]
+        smooth_mean = smoothed(mean)
         checks.append(
             {
                 "task": task,
@@ -253,8 +254,8 @@ def budget_check(validation: list[dict], planned_seeds: dict[tuple, set[int]]) -
                 "seeds": sorted(by_seed),
                 "steps": steps,
                 "mean_success": mean,
-                "smoothed_success": smoothed(mean),
-                "rule_step": first_near_best(steps, smoothed(mean)),
+                "smoothed_success": smooth_mean,
+                "rule_step": first_near_best(steps, smooth_mean),
                 "needs_more_steps": needs_more_steps(steps, mean),
                 "complete": planned_seeds.get((task, arm, demos), set()) <= set(by_seed),
             }
