@@ -41,13 +41,18 @@ from lerobot_hop.experiment.config import (
 from lerobot_hop.experiment.ledger import episodes, loss_curve
 from lerobot_hop.experiment.plan import build_plan, checkpoint, ledger_of, needed_by
 from lerobot_hop.experiment.report import (
+    PAPER_TABLE_BLOCK,
     benchmarked_step_costs,
     equal_compute,
     markdown,
     mcnemar,
     milestones,
     paired_tests,
+    paper_table,
+    paper_table_block,
+    results_of,
     wilson,
+    write_paper_table,
 )
 from lerobot_hop.experiment.select import SelectConfig, select
 from lerobot_hop.experiment.units import Unit, claim, run_unit, run_units, start_unit
@@ -470,6 +475,44 @@ def test_the_papers_table_sets_each_hop_vs_diffusion_difference_against_the_pape
     assert lift[-1] == f"+80 pts (p = {mcnemar(16, 0):.2g}): as the paper |"
     drop = rows["| hop_grasp_drop (15)"]  # nothing measured: every simulated cell and difference empty
     assert drop[3:9] == ["–"] * 6 and drop[-2:] == ["–", "– |"]
+
+
+def test_publishing_rewrites_only_the_paper_table_block_of_a_page(tmp_path):
+    entries = [report_entry("hop_pretrained", 0, [True] * 3 + [False], "hop_grasp_lift", 50)]
+    entries[0].update(checkpoint_step=1000, n_episodes=4)
+    table = paper_table({"runs": entries, "paired": []})
+    page = tmp_path / "README.md"
+    begin, end = PAPER_TABLE_BLOCK
+    page.write_text(f"# Results\n\nbefore\n{begin}\n| a stale | table |\n{end}\n\nafter\n")
+    write_paper_table(page, table)
+    write_paper_table(page, table)  # again: the same page
+    assert page.read_text() == "\n".join(["# Results", "", "before", begin, *table, end, "", "after", ""])
+    lift = next(row for row in paper_table_block(page)[1] if row.startswith("| hop_grasp_lift"))
+    assert "75% [" in lift and "(1×4)" in lift  # one seed: no spread shown
+
+
+def test_a_page_without_the_paper_table_block_is_refused_before_anything_runs(tmp_path):
+    from lerobot_hop.experiment.__main__ import main
+
+    page = tmp_path / "README.md"
+    page.write_text(f"# Results\n{PAPER_TABLE_BLOCK[1]}\n{PAPER_TABLE_BLOCK[0]}\n")  # in the wrong order
+    with pytest.raises(SystemExit, match=str(page)):
+        main(["--scale=ci", f"--output_dir={tmp_path / 'out'}", f"--paper_table_pages=[{page}]"])
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_pages_show_the_paper_table_of_the_committed_ledger(tmp_path, monkeypatch):
+    """README and docs/results.md hold the table exactly as the committed records give it: a record
+    committed without republishing them fails here."""
+    monkeypatch.chdir(Path(__file__).parents[1])
+    cfg = parse(["--scale=cpu", f"--output_dir={tmp_path}"])
+    units, runs = build_plan(cfg)
+    table = paper_table(results_of(cfg, ledger_of(cfg, units, runs), runs))
+    drop = next(row for row in table if row.startswith("| hop_grasp_drop"))
+    assert "(3×50)" in drop  # the ledger's drop cells were read
+    assert {str(page) for page in cfg.paper_table_pages} == {"README.md", "docs/results.md"}
+    for page in cfg.paper_table_pages:
+        assert paper_table_block(page)[1] == table, page
 
 
 def resumable_writer(tmp_path: Path, marker: str) -> Unit:

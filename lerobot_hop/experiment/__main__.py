@@ -11,7 +11,7 @@ import draccus
 from lerobot_hop.experiment.config import CONFIGS_DIR, ExperimentConfig
 from lerobot_hop.experiment.ledger import commit
 from lerobot_hop.experiment.plan import build_plan, drop_unfilmed_videos, ledger_of, needed_by
-from lerobot_hop.experiment.report import write_report
+from lerobot_hop.experiment.report import paper_table_block, write_report
 from lerobot_hop.experiment.units import Outcome, console, run_units
 
 
@@ -35,6 +35,11 @@ def parse(argv: list[str]) -> ExperimentConfig:
 
 def main(argv: list[str] | None = None) -> int:
     cfg = parse(sys.argv[1:] if argv is None else argv)
+    for page in cfg.paper_table_pages:  # a page that cannot take the table fails now, not hours in
+        try:
+            paper_table_block(page)
+        except (OSError, ValueError) as error:
+            raise SystemExit(f"paper_table_pages: {error}") from error
     units, runs = build_plan(cfg)
     ledger = ledger_of(cfg, units, runs)
     keep(cfg, ledger.sync(units), "results finished before they were recorded")
@@ -53,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
         if cfg.publish_dir is None or not record.name.startswith("test_"):
             return []
         write_report(cfg, ledger, runs)
-        return [cfg.publish_dir]
+        return [cfg.publish_dir, *cfg.paper_table_pages]
 
     def record(outcome: Outcome) -> None:
         if outcome.status != "ran":

@@ -182,6 +182,9 @@ class ExperimentConfig:
     scale: str = "demo"
     output_dir: Path | None = None  # default: outputs/experiment/<scale>
     publish_dir: Path | None = None  # also copy results.json/.md and the plots here (e.g. results/cpu)
+    # Markdown pages (README.md) whose paper-table block (`report.PAPER_TABLE_BLOCK`) publishing
+    # rewrites from the ledger, so a page never shows a cell the ledger does not hold
+    paper_table_pages: list[Path] = field(default_factory=list)
     # the results ledger (`ledger`): records of every finished result, and the released priors;
     # default: inside output_dir (a scale whose results are published sets results/ledger, results/priors)
     ledger_dir: Path | None = None

@@ -310,22 +310,16 @@ def _direction(hop: dict | None, diffusion: dict | None, test: dict | None, pape
     return f"{difference:+d} pts (p = {test['p_value']:.2g}): {verdict}"
 
 
-def _paper_table(results: dict) -> list[str]:
+def paper_table(results: dict) -> list[str]:
     """The paper's real-robot table beside its simulated cells (nominal test, each cell's interval and
     seeds x episodes) and, per observation, whether HOP vs diffusion points the paper's way."""
     summary = summarise(results["runs"])
     tests = {(t["task"], t["num_demos"], t["condition"], t["arm"]): t for t in results["paired"]}
-    lines = [
-        "",
-        "The paper's real-robot table (depth, 20 rollouts) beside the simulated nominal tests; HOP minus "
-        "diffusion in points per observation, with the paired test's p, against the paper's difference.",
-        "",
-        *_header(
-            "task (demos)", "paper: HOP", "paper: Diffusion Policy",
-            *(f"{observation_of(arm)}: {arm}" for arm in PAPER_TABLE_ARMS),
-            "HOP − diffusion: paper", "depth", "point cloud",
-        ),
-    ]  # fmt: skip
+    lines = _header(
+        "task (demos)", "paper: HOP", "paper: Diffusion Policy",
+        *(f"{observation_of(arm)}: {arm}" for arm in PAPER_TABLE_ARMS),
+        "HOP − diffusion: paper", "depth", "point cloud",
+    )  # fmt: skip
     for task, (demos, paper) in PAPER_TABLE.items():
         cells = [
             _cell(s) if (s := summary.get((task, arm, demos, "nominal"))) else "–" for arm in PAPER_TABLE_ARMS
@@ -345,7 +339,16 @@ def _paper_table(results: dict) -> list[str]:
             + " | ".join([*cells, f"{round(100 * difference):+d} pts", *directions])
             + " |"
         )
-    lines += [
+    return lines
+
+
+def _paper_table_section(results: dict) -> list[str]:
+    return [
+        "",
+        "The paper's real-robot table (depth, 20 rollouts) beside the simulated nominal tests; HOP minus "
+        "diffusion in points per observation, with the paired test's p, against the paper's difference.",
+        "",
+        *paper_table(results),
         "",
         "The paper's ImageNet-ZS and ImageNet-F columns ("
         + "; ".join(
@@ -354,7 +357,29 @@ def _paper_table(results: dict) -> list[str]:
         )
         + ") are not simulated: they need ImageNet-pretrained weights, which cannot be downloaded here.",
     ]
-    return lines
+
+
+# a page that shows the paper's table holds it between these lines; publishing rewrites what is between
+PAPER_TABLE_BLOCK = (
+    "<!-- paper table: written from the ledger by lerobot_hop.experiment -->",
+    "<!-- /paper table -->",
+)
+
+
+def paper_table_block(page: Path) -> tuple[str, list[str], str]:
+    """`page` split around its paper-table block: the text before, the block's lines, the text after."""
+    begin, end = PAPER_TABLE_BLOCK
+    text = page.read_text()
+    if text.count(begin) != 1 or text.count(end) != 1 or text.index(begin) > text.index(end):
+        raise ValueError(f"{page}: the paper's table goes between one line {begin!r} and, below it, {end!r}")
+    head, rest = text.split(begin)
+    block, tail = rest.split(end)
+    return head + begin, block.strip("\n").splitlines(), end + tail
+
+
+def write_paper_table(page: Path, table: list[str]) -> None:
+    head, _, tail = paper_table_block(page)
+    page.write_text("\n".join([head, *table, tail]))
 
 
 def _row_order(task: str, arm: str, num_demos: int, condition: str) -> tuple:
@@ -368,7 +393,8 @@ def _arm_order(arm: str) -> int:
 def _cell(s: dict) -> str:
     low, high = s["ci95"]
     per_seed = s["episodes"] // s["seeds"]
-    return f"{s['mean']:.0%} ± {s['std']:.0%} [{low:.0%}–{high:.0%}] ({s['seeds']}×{per_seed})"
+    spread = f" ± {s['std']:.0%}" if s["seeds"] > 1 else ""  # one seed has no spread to show
+    return f"{s['mean']:.0%}{spread} [{low:.0%}–{high:.0%}] ({s['seeds']}×{per_seed})"
 
 
 def _protocol(cfg: ExperimentConfig) -> list[str]:
@@ -506,8 +532,8 @@ def markdown(cfg: ExperimentConfig, results: dict) -> str:
         "",
         *_protocol(cfg),
         "",
-        "Each cell: success of the tested checkpoint, mean ± std over seeds, [Wilson 95 % interval of the "
-        "episodes pooled over seeds] (seeds × episodes).",
+        "Each cell: success of the tested checkpoint, mean ± std over seeds (where more than one), [Wilson "
+        "95 % interval of the episodes pooled over seeds] (seeds × episodes).",
         "",
         *_header("task", "arm", "observation", "demos", *CONDITIONS),
     ]
@@ -518,7 +544,7 @@ def markdown(cfg: ExperimentConfig, results: dict) -> str:
         conditions = " | ".join(cells.get(c, "–") for c in CONDITIONS)
         lines.append(f"| {task} | {arm} | {observation_of(arm)} | {demos} | {conditions} |")
     if set(PAPER_TABLE) <= {runs.task for runs in cfg.tasks}:
-        lines += _paper_table(results)
+        lines += _paper_table_section(results)
     lines += _per_run(results)
     if results["equal_budget"]:
         step = cfg.eval.equal_budget_step
@@ -711,10 +737,8 @@ def plot(ledger: Ledger, results: dict, runs: list[Run], out: Path) -> list[Path
     return written
 
 
-def write_report(cfg: ExperimentConfig, ledger: Ledger, runs: list[Run]) -> dict:
-    """results.json, results.md and the plots, from the ledger's records alone."""
-    out = cfg.output_dir
-    out.mkdir(parents=True, exist_ok=True)
+def results_of(cfg: ExperimentConfig, ledger: Ledger, runs: list[Run]) -> dict:
+    """Everything the report shows, from the ledger's records alone."""
     results: dict = {"scale": cfg.scale, **collect(ledger, runs)}
     results["paired"] = paired_tests(results["runs"])
     step_costs = benchmarked_step_costs(cfg.step_costs) if cfg.step_costs else None
@@ -725,6 +749,15 @@ def write_report(cfg: ExperimentConfig, ledger: Ledger, runs: list[Run]) -> dict
         {"task": task, "arm": arm, "observation": observation_of(arm), "num_demos": n, "condition": c, **v}
         for (task, arm, n, c), v in summarise(results["runs"]).items()
     ]
+    return results
+
+
+def write_report(cfg: ExperimentConfig, ledger: Ledger, runs: list[Run]) -> dict:
+    """results.json, results.md and the plots; published, they are copied to `publish_dir` and the
+    paper's table is rewritten in its pages."""
+    out = cfg.output_dir
+    out.mkdir(parents=True, exist_ok=True)
+    results = results_of(cfg, ledger, runs)
     (out / "results.json").write_text(json.dumps(results, indent=2))
     (out / "results.md").write_text(markdown(cfg, results))
     written = [out / "results.json", out / "results.md", *plot(ledger, results, runs, out)]
@@ -732,4 +765,6 @@ def write_report(cfg: ExperimentConfig, ledger: Ledger, runs: list[Run]) -> dict
         cfg.publish_dir.mkdir(parents=True, exist_ok=True)
         for path in written:
             shutil.copy2(path, cfg.publish_dir / path.name)
+        for page in cfg.paper_table_pages:
+            write_paper_table(page, paper_table(results))
     return results

@@ -25,6 +25,7 @@ jobs: 2
 exclusive_arms: [diffusion_depth]
 output_dir: outputs/experiment/cpu
 publish_dir: results/cpu
+paper_table_pages: [README.md, docs/results.md]  # its table, rewritten from the ledger
 ledger_dir: results/ledger
 release_dir: results/priors
 # the equal-compute table's price of a step per arm: every arm's grid command timed on one machine in
