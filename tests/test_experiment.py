@@ -455,14 +455,15 @@ def test_each_arm_is_paired_with_the_hop_arm_that_observes_the_same():
 
 def test_the_papers_table_sets_each_hop_vs_diffusion_difference_against_the_papers(tmp_path):
     """Grasp & pour: HOP far ahead in the paper (1.0 vs 0.20), far behind here; grasp & lift: ahead on
-    the point cloud, a point-level tie on depth."""
+    the point cloud, a point-level tie on depth; a seed only one arm has run counts for neither."""
     good, bad, fair = [True] * 18 + [False] * 2, [True] * 2 + [False] * 18, [True] * 17 + [False] * 3
     entries = [report_entry("hop_depth_pretrained", 0, bad, "hop_grasp_pour", 15),
                report_entry("diffusion_depth", 0, good, "hop_grasp_pour", 15),
                report_entry("hop_pretrained", 0, good, "hop_grasp_lift", 50),
                report_entry("diffusion", 0, bad, "hop_grasp_lift", 50),
                report_entry("hop_depth_pretrained", 0, fair, "hop_grasp_lift", 50),
-               report_entry("diffusion_depth", 0, good, "hop_grasp_lift", 50)]  # fmt: skip
+               report_entry("diffusion_depth", 0, good, "hop_grasp_lift", 50),
+               report_entry("hop_pretrained", 1, bad, "hop_grasp_lift", 50)]  # fmt: skip
     for e in entries:
         e.update(checkpoint_step=1000, n_episodes=len(e["successes"]))
     results = {"runs": entries, "paired": paired_tests(entries), "equal_budget": [], "validation": []}
@@ -472,7 +473,8 @@ def test_the_papers_table_sets_each_hop_vs_diffusion_difference_against_the_pape
     assert pour[3].startswith("10%") and pour[4].startswith("90%")
     assert pour[-3:] == ["+80 pts", f"-80 pts (p = {mcnemar(0, 16):.2g}): against the paper", "– |"]
     assert lift[-2] == "-5 pts (p = 1): level (its sign against the paper's)"
-    assert lift[-1] == f"+80 pts (p = {mcnemar(16, 0):.2g}): as the paper |"
+    assert lift[5].startswith("50% ± 40%")  # hop_pretrained's cell has both its seeds
+    assert lift[-1] == f"+80 pts (p = {mcnemar(16, 0):.2g}): as the paper |"  # seed 0: both arms ran it
     drop = rows["| hop_grasp_drop (15)"]  # nothing measured: every simulated cell and difference empty
     assert drop[3:9] == ["–"] * 6 and drop[-2:] == ["–", "– |"]
 

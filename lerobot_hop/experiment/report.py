@@ -281,8 +281,8 @@ PAPER_TABLE = {
     "hop_grasp_pour": (15, {"HOP": 1.00, "Diffusion Policy": 0.20, "ImageNet-ZS": 0.80, "ImageNet-F": 0.70}),
     "hop_grasp_lift": (50, {"HOP": 0.65, "Diffusion Policy": 0.30, "ImageNet-ZS": 0.30, "ImageNet-F": 0.35}),
 }
-# the simulated columns, the paper's own setting (depth) first; and per observation its HOP and
-# diffusion arms, whose difference is set against the paper's
+# the simulated columns, the paper's own setting (depth) first; and per observation its diffusion arm,
+# whose paired difference from that observation's HOP arm (`REFERENCE_OF`) is set against the paper's
 PAPER_TABLE_ARMS = (
     "hop_depth_pretrained",
     "diffusion_depth",
@@ -291,17 +291,15 @@ PAPER_TABLE_ARMS = (
     "hop_scratch",
     "act",
 )
-HOP_AND_DIFFUSION = {
-    "depth": ("hop_depth_pretrained", "diffusion_depth"),
-    "pointcloud": ("hop_pretrained", "diffusion"),
-}
+PAPER_DIFFUSION_ARMS = ("diffusion_depth", "diffusion")
 
 
-def _direction(hop: dict | None, diffusion: dict | None, test: dict | None, paper: float) -> str:
-    """HOP minus diffusion in points with its paired p, and whether it points the paper's way."""
-    if hop is None or diffusion is None or test is None:
+def _direction(test: dict | None, paper: float) -> str:
+    """HOP minus diffusion in points on the episodes both ran (so a seed one arm lacks counts for
+    neither), with its paired p, and whether it points the paper's way."""
+    if test is None:
         return "–"
-    difference = round(100 * (hop["mean"] - diffusion["mean"]))
+    difference = round(100 * (test["reference_only"] - test["arm_only"]) / test["pairs"])
     side = "as" if difference and (difference > 0) == (paper > 0) else "against"
     if test["p_value"] < 0.05:
         verdict = f"{side} the paper"
@@ -318,7 +316,7 @@ def paper_table(results: dict) -> list[str]:
     lines = _header(
         "task (demos)", "paper: HOP", "paper: Diffusion Policy",
         *(f"{observation_of(arm)}: {arm}" for arm in PAPER_TABLE_ARMS),
-        "HOP − diffusion: paper", "depth", "point cloud",
+        "HOP − diffusion: paper", *(observation_of(arm) for arm in PAPER_DIFFUSION_ARMS),
     )  # fmt: skip
     for task, (demos, paper) in PAPER_TABLE.items():
         cells = [
@@ -326,13 +324,8 @@ def paper_table(results: dict) -> list[str]:
         ]
         difference = paper["HOP"] - paper["Diffusion Policy"]
         directions = [
-            _direction(
-                summary.get((task, hop, demos, "nominal")),
-                summary.get((task, diffusion, demos, "nominal")),
-                tests.get((task, demos, "nominal", diffusion)),
-                difference,
-            )
-            for hop, diffusion in HOP_AND_DIFFUSION.values()
+            _direction(tests.get((task, demos, "nominal", diffusion)), difference)
+            for diffusion in PAPER_DIFFUSION_ARMS
         ]
         lines.append(
             f"| {task} ({demos}) | {paper['HOP']:.2f} | {paper['Diffusion Policy']:.2f} | "
