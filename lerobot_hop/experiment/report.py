@@ -758,6 +758,7 @@ def write_report(cfg: ExperimentConfig, ledger: Ledger, runs: list[Run]) -> dict
         cfg.publish_dir.mkdir(parents=True, exist_ok=True)
         for path in written:
             shutil.copy2(path, cfg.publish_dir / path.name)
+        table = paper_table(results) if cfg.paper_table_pages else []
         for page in cfg.paper_table_pages:
-            write_paper_table(page, paper_table(results))
+            write_paper_table(page, table)
     return results
