@@ -21,8 +21,11 @@ jobs: 2
 # diffusion_depth's ResNet-18 takes 2.3 s a step on one thread here, 1.37 on two: its 5000 steps would
 # take 3.2 h on one core, longer than a session, so it trains alone on both (about 2 h; its
 # evaluations run two at a time as usual), first in each depth cell so that a session starting there
-# gives it both cores from its start. docs/experiments.md#the-depth-setting
-exclusive_arms: [diffusion_depth]
+# gives it both cores from its start. The hop depth arms train alone too: two side by side ran 1.5
+# steps/s each, one alone 2.7: about 10 % less work done, but each run ends in
+# ~37 min, not ~65, inside the session that starts it.
+# docs/experiments.md#the-depth-setting
+exclusive_arms: [diffusion_depth, hop_depth_pretrained, hop_depth_scratch]
 output_dir: outputs/experiment/cpu
 publish_dir: results/cpu
 paper_table_pages: [README.md, docs/results.md]  # its table, rewritten from the ledger
