@@ -598,8 +598,7 @@ def test_only_runs_the_named_units_and_what_they_need(tmp_path):
 def test_only_the_exclusive_arms_training_runs_alone(tmp_path):
     units, _ = build_plan(parse(["--scale=cpu", f"--output_dir={tmp_path}"]))
     alone = {u.name for u in units if u.exclusive}
-    depth_arms = (" diffusion_depth ", " hop_depth_pretrained ", " hop_depth_scratch ")
-    trained = {u.name for u in units if u.name.startswith("bc ") and any(a in u.name for a in depth_arms)}
+    trained = {u.name for u in units if u.name.startswith("bc ") and u.name.split()[2] in DEPTH_ARMS}
     assert trained and alone == trained  # their evaluations and every point-cloud arm share the cores
     with pytest.raises(ValueError, match="exclusive_arms: unknown arms"):
         ExperimentConfig(exclusive_arms=["difusion_depth"])
