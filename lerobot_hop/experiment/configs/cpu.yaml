@@ -2,8 +2,9 @@
 # checkpoint every 1000 steps, each is scored on 10 validation episodes (their own seeds), and the
 # best (`lerobot_hop.experiment.select`) is tested on 50 episodes. Listed in the order it runs: grasp
 # & lift at 50 demos (every arm, 3 seeds), then at 10 demos, then grasp & drop and grasp & pour (15
-# demos) on the point cloud (seed 0 of both, then seeds 1 and 2), then the depth arms on those two and grasp & lift (seed 0), then lift &
-# throw and open cabinet, then the depth arms' seeds 1 and 2; each run's other conditions follow its
+# demos) on the point cloud (seed 0 of both, then seeds 1 and 2), then the depth arms on those two and
+# grasp & lift (seed 0: the paper's two depth columns, then hop_depth_scratch), then lift & throw and
+# open cabinet, then the depth arms' seeds 1 and 2; each run's other conditions follow its
 # nominal test. Runs in parts: finished results are in the ledger (results/ledger), an interrupted
 # training run resumes from its last checkpoint.
 #
@@ -78,20 +79,37 @@ tasks:
     seeds: [1, 2]
     arms: [hop_pretrained, hop_scratch, diffusion, act]
     conditions: [nominal]
+  # depth, seed 0: the paper's two columns on its three tasks first, then hop_depth_scratch (the
+  # prior's control, not one of the paper's columns); seeds 1 and 2 likewise, at the end
   - task: hop_grasp_drop
     num_demos: [15]
     seeds: [0]
-    arms: [diffusion_depth, hop_depth_pretrained, hop_depth_scratch]
+    arms: [diffusion_depth, hop_depth_pretrained]
     conditions: [nominal]
   - task: hop_grasp_pour
     num_demos: [15]
     seeds: [0]
-    arms: [diffusion_depth, hop_depth_pretrained, hop_depth_scratch]
+    arms: [diffusion_depth, hop_depth_pretrained]
     conditions: [nominal]
   - task: hop_grasp_lift
     num_demos: [50]
     seeds: [0]
-    arms: [diffusion_depth, hop_depth_pretrained, hop_depth_scratch]
+    arms: [diffusion_depth, hop_depth_pretrained]
+    conditions: [nominal]
+  - task: hop_grasp_drop
+    num_demos: [15]
+    seeds: [0]
+    arms: [hop_depth_scratch]
+    conditions: [nominal]
+  - task: hop_grasp_pour
+    num_demos: [15]
+    seeds: [0]
+    arms: [hop_depth_scratch]
+    conditions: [nominal]
+  - task: hop_grasp_lift
+    num_demos: [50]
+    seeds: [0]
+    arms: [hop_depth_scratch]
     conditions: [nominal]
   # the paper's two other simulated tasks, one seed, before the depth arms' seeds 1 and 2
   - task: hop_lift_throw
@@ -107,15 +125,30 @@ tasks:
   - task: hop_grasp_drop
     num_demos: [15]
     seeds: [1, 2]
-    arms: [diffusion_depth, hop_depth_pretrained, hop_depth_scratch]
+    arms: [diffusion_depth, hop_depth_pretrained]
     conditions: [nominal]
   - task: hop_grasp_pour
     num_demos: [15]
     seeds: [1, 2]
-    arms: [diffusion_depth, hop_depth_pretrained, hop_depth_scratch]
+    arms: [diffusion_depth, hop_depth_pretrained]
     conditions: [nominal]
   - task: hop_grasp_lift
     num_demos: [50]
     seeds: [1, 2]
-    arms: [diffusion_depth, hop_depth_pretrained, hop_depth_scratch]
+    arms: [diffusion_depth, hop_depth_pretrained]
+    conditions: [nominal]
+  - task: hop_grasp_drop
+    num_demos: [15]
+    seeds: [1, 2]
+    arms: [hop_depth_scratch]
+    conditions: [nominal]
+  - task: hop_grasp_pour
+    num_demos: [15]
+    seeds: [1, 2]
+    arms: [hop_depth_scratch]
+    conditions: [nominal]
+  - task: hop_grasp_lift
+    num_demos: [50]
+    seeds: [1, 2]
+    arms: [hop_depth_scratch]
     conditions: [nominal]
