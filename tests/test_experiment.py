@@ -704,6 +704,14 @@ def test_depth_arms_train_and_evaluate_on_depth_units_of_their_own(tmp_path):
     assert flag(hop_depth["hop_depth_pretrained"], "policy.path").startswith(str(prior.workdir))
     features = json.loads(flag(hop_depth["diffusion_depth"], "policy.input_features"))
     assert set(features) == {"observation.state", "observation.image"}  # not the point cloud
+    # the image recipe's optimiser, not the low-dim one at which the ResNet's features collapse
+    d = cfg.diffusion
+    assert d.image_lr < d.lr
+    point_cloud = next(r.train.command for r in runs if r.arm == "diffusion")
+    for command, lr, warmup in ((hop_depth["diffusion_depth"], d.image_lr, d.image_warmup_steps),
+                                (point_cloud, d.lr, d.warmup_steps)):  # fmt: skip
+        assert float(flag(command, "policy.optimizer_lr")) == lr
+        assert int(flag(command, "policy.scheduler_warmup_steps")) == warmup
 
 
 def test_adding_the_depth_setting_only_adds_units(tmp_path):
@@ -728,11 +736,13 @@ def test_ci_depth_scale_end_to_end(tmp_path):
     for entry in results["runs"]:
         assert 0.0 <= entry["success_rate"] <= 1.0 and entry["final_train_loss"] is not None
     assert "| hop_grasp_lift | diffusion_depth | depth |" in (tmp_path / "results.md").read_text()
-    _, runs = build_plan(parse(["--scale=ci_depth", f"--output_dir={tmp_path}"]))
+    cfg = parse(["--scale=ci_depth", f"--output_dir={tmp_path}"])
+    _, runs = build_plan(cfg)
     for run in runs:
         config = json.loads((checkpoint(run.train) / "config.json").read_text())
         if run.arm == "diffusion_depth":
             assert set(config["input_features"]) == {"observation.state", "observation.image"}
+            assert config["optimizer_lr"] == cfg.diffusion.image_lr
         else:  # HOP's depth CNN, though the demos also hold the point cloud
             assert config["object_observation"] == "depth"
         demos = next(u for u in run.train.needs if u.name.startswith("demos"))

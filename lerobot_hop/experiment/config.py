@@ -121,6 +121,11 @@ class DiffusionArmConfig:
     resize_shape: list[int] = field(default_factory=lambda: [64, 64])
     crop_ratio: float = 0.875
     spatial_softmax_num_keypoints: int = 32
+    # and trains at Diffusion Policy's image recipe (LeRobot's preset: lr 1e-4, 500 warmup steps): at
+    # the lr above its ResNet's features collapse to one constant within 100 steps and the policy
+    # ignores the image (results/diffusion_depth_probe/FINDINGS.md)
+    image_lr: float = 1.0e-4
+    image_warmup_steps: int = 500
 
 
 @dataclass

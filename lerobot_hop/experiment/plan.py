@@ -236,29 +236,29 @@ def _diffusion_init(cfg: ExperimentConfig, depth: bool) -> list[str]:
         f"--policy.n_action_steps={d.n_action_steps}",
         f"--policy.noise_scheduler_type={d.noise_scheduler_type}",
         f"--policy.num_inference_steps={d.num_inference_steps}",
-        f"--policy.prediction_type={d.prediction_type}", f"--policy.optimizer_lr={d.lr}",
-        f"--policy.scheduler_warmup_steps={d.warmup_steps}",
+        f"--policy.prediction_type={d.prediction_type}",
+        f"--policy.optimizer_lr={d.image_lr if depth else d.lr}",
+        f"--policy.scheduler_warmup_steps={d.image_warmup_steps if depth else d.warmup_steps}",
     ]  # fmt: skip
     if not depth:  # Diffusion Policy's low-dim recipe (LeRobot's pusht keypoints): inputs to [-1, 1]
         modes = {"VISUAL": "MEAN_STD", "STATE": "MIN_MAX", "ENV": "MIN_MAX", "ACTION": "MIN_MAX"}
         return [*init, f"--policy.input_features={json.dumps(LOW_DIM_FEATURES)}", _normalization(modes)]
-    if depth:
-        # Proprio and the depth image only (the demos also hold the point cloud, which diffusion
-        # would take as environment_state). LeRobot's image path: a ResNet-18 from scratch with
-        # GroupNorm (Diffusion Policy's choice without pretrained weights); it takes 3 channels, so
-        # the image is declared (3, H, W) and ImageNet's per-channel stats (the default
-        # --dataset.use_imagenet_stats=true) normalise the (1, H, W) depth frames into 3 channels.
-        features = {
-            STATE: {"type": "STATE", "shape": [NUM_JOINTS]},
-            DEPTH_IMAGE: {"type": "VISUAL", "shape": [3, DEPTH_SIZE, DEPTH_SIZE]},
-        }
-        init += [
-            f"--policy.input_features={json.dumps(features)}", "--dataset.use_imagenet_stats=true",
-            "--policy.pretrained_backbone_weights=null", "--policy.use_group_norm=true",
-            f"--policy.resize_shape=[{','.join(map(str, d.resize_shape))}]",
-            f"--policy.crop_ratio={d.crop_ratio}",
-            f"--policy.spatial_softmax_num_keypoints={d.spatial_softmax_num_keypoints}",
-        ]  # fmt: skip
+    # Proprio and the depth image only (the demos also hold the point cloud, which diffusion
+    # would take as environment_state). LeRobot's image path: a ResNet-18 from scratch with
+    # GroupNorm (Diffusion Policy's choice without pretrained weights); it takes 3 channels, so
+    # the image is declared (3, H, W) and ImageNet's per-channel stats (the default
+    # --dataset.use_imagenet_stats=true) normalise the (1, H, W) depth frames into 3 channels.
+    features = {
+        STATE: {"type": "STATE", "shape": [NUM_JOINTS]},
+        DEPTH_IMAGE: {"type": "VISUAL", "shape": [3, DEPTH_SIZE, DEPTH_SIZE]},
+    }
+    init += [
+        f"--policy.input_features={json.dumps(features)}", "--dataset.use_imagenet_stats=true",
+        "--policy.pretrained_backbone_weights=null", "--policy.use_group_norm=true",
+        f"--policy.resize_shape=[{','.join(map(str, d.resize_shape))}]",
+        f"--policy.crop_ratio={d.crop_ratio}",
+        f"--policy.spatial_softmax_num_keypoints={d.spatial_softmax_num_keypoints}",
+    ]  # fmt: skip
     return init
 
 

@@ -407,11 +407,12 @@ def _protocol(cfg: ExperimentConfig) -> list[str]:
         d, act = cfg.diffusion, cfg.act
         lines.append(
             f"- diffusion: LeRobot's, down_dims {d.down_dims}, predicting the {d.prediction_type} "
-            f"(lr {d.lr:g}, {d.warmup_steps} warmup steps), {d.noise_scheduler_type} "
+            f"(lr {d.lr:g}, {d.warmup_steps} warmup steps; on the depth image lr {d.image_lr:g}, "
+            f"{d.image_warmup_steps} warmup steps), {d.noise_scheduler_type} "
             f"{d.num_inference_steps} steps, horizon {d.horizon}, {d.n_action_steps} actions per query; "
             "ACT: LeRobot's, dim_model "
             f"{act.dim_model}, feed-forward {act.dim_feedforward}, chunk {act.chunk_size}, "
-            f"{act.n_action_steps} actions per query; both see the flattened point cloud as "
+            f"{act.n_action_steps} actions per query; on the point cloud both see it flattened as "
             "environment_state, normalised"
         )
     if e.validation_episodes:
