@@ -51,7 +51,7 @@ def reliance(checkpoint: Path, root: Path, windows: int, seed: int) -> dict:
     batch = preprocessor(
         {k: torch.stack([it[k] for it in items]) for k, v in items[0].items() if torch.is_tensor(v)}
     )
-    keys = [getattr(config, "object_feature_key", None)] if config.type == "hop" else object_inputs(config)
+    keys = [config.object_feature_key] if config.type == "hop" else object_inputs(config)
     order = torch.randperm(windows, generator=generator)
     swapped = {**batch, **{key: batch[key][order] for key in keys}}
     losses = []
