@@ -55,6 +55,10 @@ class HOPConfig(PreTrainedConfig):
     # The depth CNN sees the image area-averaged by this factor (2: a 128x128 frame as 64x64, ~5x less
     # compute for the 16 frames of every window; 1 keeps full resolution).
     depth_downsample: int = 2
+    # How the CNN's last feature map becomes the object token: "mean" (a global average: what, not
+    # where) or "spatial_softmax" (the image position of `depth_keypoints` learned feature maps).
+    depth_pooling: str = "mean"
+    depth_keypoints: int = 32
 
     # Training-time Gaussian noise on the normalised proprio input (0 disables it).
     proprio_noise_std: float = 0.1
@@ -89,6 +93,8 @@ class HOPConfig(PreTrainedConfig):
             raise ValueError(f"scheduler must be 'constant' or 'cosine', got {self.scheduler!r}.")
         if self.depth_downsample < 1:
             raise ValueError(f"depth_downsample must be >= 1, got {self.depth_downsample}.")
+        if self.depth_pooling not in ("mean", "spatial_softmax"):
+            raise ValueError(f"depth_pooling must be mean or spatial_softmax, got {self.depth_pooling!r}.")
         if self.object_observation not in ("auto", "pointcloud", "depth"):
             raise ValueError(
                 f"object_observation must be auto, pointcloud or depth, got {self.object_observation!r}."

@@ -10,6 +10,7 @@ from functools import cache
 
 import torch
 import torch.nn.functional as F
+from lerobot.policies.diffusion.modeling_diffusion import SpatialSoftmax
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
 from torch import Tensor, nn
@@ -42,12 +43,24 @@ class PointNetEncoder(nn.Module):
 
 
 class DepthEncoder(nn.Module):
-    """Area downsampling, four stride-2 conv layers with ELU, global average pool, linear.
+    """Area downsampling, four stride-2 conv layers with ELU, a pooling of the last map, linear.
 
     (..., C, H, W) -> (..., d). Convolutions run channels-last (about twice as fast on CPUs).
+    `pooling` "mean" averages the map over the image, which keeps what is seen but not where;
+    "spatial_softmax" keeps where: the expected image position of each of `keypoints` learned
+    feature maps (Finn et al. 2016; Diffusion Policy's encoder, LeRobot's `SpatialSoftmax`).
     """
 
-    def __init__(self, in_channels: int, channels: list[int], out_dim: int, downsample: int = 1):
+    def __init__(
+        self,
+        in_channels: int,
+        channels: list[int],
+        out_dim: int,
+        downsample: int = 1,
+        pooling: str = "mean",
+        image_size: tuple[int, int] | None = None,
+        keypoints: int = 32,
+    ):
         super().__init__()
         self.downsample = nn.AvgPool2d(downsample) if downsample > 1 else nn.Identity()
         layers: list[nn.Module] = []
@@ -55,12 +68,24 @@ class DepthEncoder(nn.Module):
             layers += [nn.Conv2d(in_channels, width, kernel_size=3, stride=2, padding=1), nn.ELU()]
             in_channels = width
         self.conv = nn.Sequential(*layers)
-        self.proj = nn.Linear(in_channels, out_dim)
+        if pooling == "mean":
+            self.pool = nn.Sequential(nn.AdaptiveAvgPool2d(1), nn.Flatten(-3))
+            pooled = in_channels
+        elif pooling == "spatial_softmax":
+            if image_size is None:
+                raise ValueError("spatial_softmax pooling needs the image size.")
+            with torch.no_grad():
+                shape = self.conv(self.downsample(torch.zeros(1, layers[0].in_channels, *image_size))).shape
+            self.pool = nn.Sequential(SpatialSoftmax(shape[1:], num_kp=keypoints), nn.Flatten(-2))
+            pooled = 2 * keypoints
+        else:
+            raise ValueError(f"pooling must be 'mean' or 'spatial_softmax', got {pooling!r}.")
+        self.proj = nn.Linear(pooled, out_dim)
 
     def forward(self, images: Tensor) -> Tensor:
         lead = images.shape[:-3]
         images = images.flatten(0, -4).contiguous(memory_format=torch.channels_last)
-        features = self.conv(self.downsample(images)).mean(dim=(-2, -1))
+        features = self.pool(self.conv(self.downsample(images)))
         return self.proj(features).unflatten(0, lead)
 
 
@@ -127,8 +152,16 @@ class HOPTransformer(nn.Module):
         if config.uses_pointcloud:
             self.object_encoder = PointNetEncoder(config.pointnet_hidden_dims, d)
         else:
-            channels = config.input_features[config.object_feature_key].shape[0]
-            self.object_encoder = DepthEncoder(channels, config.depth_channels, d, config.depth_downsample)
+            channels, *image_size = config.input_features[config.object_feature_key].shape
+            self.object_encoder = DepthEncoder(
+                channels,
+                config.depth_channels,
+                d,
+                config.depth_downsample,
+                config.depth_pooling,
+                tuple(image_size),
+                config.depth_keypoints,
+            )
         self.object_mask_token = nn.Parameter(torch.zeros(d))
         self.time_embedding = nn.Parameter(torch.zeros(config.n_obs_steps, d))
         self.ln_in = nn.LayerNorm(d)
