@@ -93,6 +93,8 @@ class HopNetworkConfig:
     n_heads: int = 4
     pointnet_hidden_dims: list[int] = field(default_factory=lambda: [64, 64])
     depth_channels: list[int] = field(default_factory=lambda: [16, 32, 64, 64])  # the depth networks' CNN
+    depth_pooling: str = "spatial_softmax"
+    depth_norm: str = "group"
 
 
 @dataclass

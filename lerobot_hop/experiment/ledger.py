@@ -420,10 +420,15 @@ def _object_encoder(folder: Path) -> str:
         return f"PointNet {config.pointnet_hidden_dims}"
     key = config.object_feature_key
     shape = "×".join(map(str, config.input_features[key].shape))
-    pooling = "" if config.depth_pooling == "mean" else f", {config.depth_keypoints}-keypoint spatial softmax"
+    norm = " with GroupNorm" if config.depth_norm == "group" else ""
+    pooling = (
+        "global mean"
+        if config.depth_pooling == "mean"
+        else f"{config.depth_keypoints}-keypoint spatial softmax"
+    )
     return (
-        f"depth CNN {config.depth_channels} on `{key}` {shape} (area-averaged by {config.depth_downsample})"
-        + pooling
+        f"depth CNN {config.depth_channels}{norm} on `{key}` {shape}"
+        f" (area-averaged by {config.depth_downsample}), pooled by a {pooling}"
     )
 
 

@@ -146,8 +146,12 @@ def _hop_init(cfg: ExperimentConfig, *flags: str) -> list[str]:
 
 def _depth_object(cfg: ExperimentConfig) -> list[str]:
     """The hop policy's depth CNN for the depth networks (their datasets also hold the point cloud)."""
-    widths = ",".join(map(str, cfg.hop.depth_channels))
-    return ["--policy.object_observation=depth", f"--policy.depth_channels=[{widths}]"]
+    net = cfg.hop
+    widths = ",".join(map(str, net.depth_channels))
+    return [
+        "--policy.object_observation=depth", f"--policy.depth_channels=[{widths}]",
+        f"--policy.depth_pooling={net.depth_pooling}", f"--policy.depth_norm={net.depth_norm}",
+    ]  # fmt: skip
 
 
 def corpus_repo_id(depth: bool) -> str:

@@ -131,9 +131,11 @@ def test_training_noise_only_in_training_mode():
     assert policy(batch)[0] != policy(batch)[0]
 
 
-@pytest.mark.parametrize("pooling", ["mean", "spatial_softmax"])
-def test_depth_variant_trains_and_is_causal(pooling):
-    config = HOPConfig(device="cpu", depth_pooling=pooling)
+@pytest.mark.parametrize(
+    ("pooling", "norm"), [("mean", "none"), ("spatial_softmax", "none"), ("spatial_softmax", "group")]
+)
+def test_depth_variant_trains_and_is_causal(pooling, norm):
+    config = HOPConfig(device="cpu", depth_pooling=pooling, depth_norm=norm)
     config.input_features = {
         "observation.state": PolicyFeature(FeatureType.STATE, (23,)),
         "observation.images.depth": PolicyFeature(FeatureType.VISUAL, (1, 48, 48)),
@@ -175,29 +177,32 @@ def test_depth_downsample_is_the_cnn_on_the_area_averaged_image():
     assert pooled(images).shape == (3, 5, 32)
 
 
-def blob_images(n: int, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
-    """(n, 1, 32, 32) frames, each a 6x6 bright square at a random place, and that place in [-1, 1]."""
+def blob_images(
+    n: int, generator: torch.Generator, level: float = 0.0, object_level: float = 1.0
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """(n, 1, 32, 32) frames at `level`, each with a 6x6 square at `object_level` at a random place,
+    and that place in [-1, 1]."""
     corners = torch.randint(0, 27, (n, 2), generator=generator)
-    images = torch.zeros(n, 1, 32, 32)
+    images = torch.full((n, 1, 32, 32), level)
     for image, (row, col) in zip(images, corners.tolist(), strict=True):
-        image[0, row : row + 6, col : col + 6] = 1.0
+        image[0, row : row + 6, col : col + 6] = object_level
     return images, (corners.float() + 2.5) / 15.5 - 1.0
 
 
-def where_error(pooling: str) -> float:
+def where_error(pooling: str, norm: str = "none", level: float = 0.0, object_level: float = 1.0) -> float:
     """Mean absolute error of a depth encoder + linear head trained to say where the square is."""
     generator = torch.Generator().manual_seed(0)
     torch.manual_seed(0)
-    encoder = DepthEncoder(1, [8, 16], 16, pooling=pooling, image_size=(32, 32), keypoints=8)
+    encoder = DepthEncoder(1, [8, 16], 16, pooling=pooling, image_size=(32, 32), keypoints=8, norm=norm)
     head = torch.nn.Linear(16, 2)
     optimizer = torch.optim.Adam([*encoder.parameters(), *head.parameters()], lr=3e-3)
     for _ in range(150):
-        images, where = blob_images(64, generator)
+        images, where = blob_images(64, generator, level, object_level)
         loss = torch.nn.functional.mse_loss(head(encoder(images)), where)
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
-    images, where = blob_images(256, generator)
+    images, where = blob_images(256, generator, level, object_level)
     with torch.no_grad():
         return float((head(encoder(images)) - where).abs().mean())
 
@@ -206,6 +211,15 @@ def test_spatial_softmax_depth_pooling_learns_where_the_object_is():
     """The reason for the option: a global mean of a convolution's map hardly tells where a small
     object is (guessing the middle errs by 0.5), the expected positions of learned maps do."""
     assert where_error("spatial_softmax") < 0.1 < 0.3 < where_error("mean")
+
+
+def test_group_norm_finds_a_faint_object_on_a_constant_table():
+    """The reason for `depth_norm="group"`: a task's depth frame is a table at one level with the
+    object a few hundredths nearer; unnormalised, the keypoints do not find it, normalised they do."""
+    faint = {"level": 0.85, "object_level": 0.80}
+    assert (
+        where_error("spatial_softmax", "group", **faint) < 0.1 < 0.3 < where_error("spatial_softmax", **faint)
+    )
 
 
 def test_missing_object_observation_is_rejected():

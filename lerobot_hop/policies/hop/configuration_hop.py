@@ -57,8 +57,11 @@ class HOPConfig(PreTrainedConfig):
     depth_downsample: int = 2
     # How the CNN's last feature map becomes the object token: "mean" (a global average: what, not
     # where) or "spatial_softmax" (the image position of `depth_keypoints` learned feature maps).
-    depth_pooling: str = "mean"
+    depth_pooling: str = "spatial_softmax"
     depth_keypoints: int = 32
+    # "group": a GroupNorm after each convolution (Diffusion Policy's), which rescales the object's
+    # small change of depth level to unit-scale features; "none" feeds the raw activations on.
+    depth_norm: str = "group"
 
     # Training-time Gaussian noise on the normalised proprio input (0 disables it).
     proprio_noise_std: float = 0.1
@@ -95,6 +98,8 @@ class HOPConfig(PreTrainedConfig):
             raise ValueError(f"depth_downsample must be >= 1, got {self.depth_downsample}.")
         if self.depth_pooling not in ("mean", "spatial_softmax"):
             raise ValueError(f"depth_pooling must be mean or spatial_softmax, got {self.depth_pooling!r}.")
+        if self.depth_norm not in ("none", "group"):
+            raise ValueError(f"depth_norm must be none or group, got {self.depth_norm!r}.")
         if self.object_observation not in ("auto", "pointcloud", "depth"):
             raise ValueError(
                 f"object_observation must be auto, pointcloud or depth, got {self.object_observation!r}."

@@ -46,6 +46,9 @@ class DepthEncoder(nn.Module):
     """Area downsampling, four stride-2 conv layers with ELU, a pooling of the last map, linear.
 
     (..., C, H, W) -> (..., d). Convolutions run channels-last (about twice as fast on CPUs).
+    `norm` "group" puts a GroupNorm (8 groups) after each convolution, Diffusion Policy's choice:
+    a depth frame is mostly a constant table, and normalising each map over the image turns the
+    object's small change of level into unit-scale features.
     `pooling` "mean" averages the map over the image, which keeps what is seen but not where;
     "spatial_softmax" keeps where: the expected image position of each of `keypoints` learned
     feature maps (Finn et al. 2016; Diffusion Policy's encoder, LeRobot's `SpatialSoftmax`).
@@ -60,12 +63,18 @@ class DepthEncoder(nn.Module):
         pooling: str = "mean",
         image_size: tuple[int, int] | None = None,
         keypoints: int = 32,
+        norm: str = "none",
     ):
         super().__init__()
+        if norm not in ("none", "group"):
+            raise ValueError(f"norm must be 'none' or 'group', got {norm!r}.")
         self.downsample = nn.AvgPool2d(downsample) if downsample > 1 else nn.Identity()
         layers: list[nn.Module] = []
         for width in channels:
-            layers += [nn.Conv2d(in_channels, width, kernel_size=3, stride=2, padding=1), nn.ELU()]
+            layers.append(nn.Conv2d(in_channels, width, kernel_size=3, stride=2, padding=1))
+            if norm == "group":
+                layers.append(nn.GroupNorm(min(8, width), width))
+            layers.append(nn.ELU())
             in_channels = width
         self.conv = nn.Sequential(*layers)
         if pooling == "mean":
@@ -161,6 +170,7 @@ class HOPTransformer(nn.Module):
                 config.depth_pooling,
                 tuple(image_size),
                 config.depth_keypoints,
+                config.depth_norm,
             )
         self.object_mask_token = nn.Parameter(torch.zeros(d))
         self.time_embedding = nn.Parameter(torch.zeros(config.n_obs_steps, d))
