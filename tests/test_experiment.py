@@ -561,6 +561,21 @@ def test_a_run_whose_inputs_changed_is_rerun_not_resumed_nor_taken_as_done(tmp_p
     assert not (out / "resumed").exists() and (out / "out").read_text() == "ok"
 
 
+def test_a_unit_waits_for_its_input_to_rerun_on_new_inputs(tmp_path, monkeypatch):
+    """An input done on earlier inputs is not done: what reads it (the validation of a BC run whose
+    prior was retrained) waits for its rerun instead of reading the earlier run's output, also while
+    that input itself still waits for its own."""
+    monkeypatch.setattr("os.cpu_count", lambda: 4)
+    prior = timed(tmp_path, "prior")
+    bc = timed(tmp_path, "bc", needs=(prior,))
+    validate = timed(tmp_path, "validate", needs=(bc,))
+    units = [prior, bc, validate]
+    for inputs in ("old", "new"):
+        outcomes = run_units(units, jobs=2, fingerprints={u.workdir: inputs for u in units})
+        assert [o.status for o in outcomes] == ["ran", "ran", "ran"]
+        assert interval(prior)[1] <= interval(bc)[0] and interval(bc)[1] <= interval(validate)[0]
+
+
 def test_demo_seeds_never_overlap_evaluation_seeds(tmp_path):
     cfg = parse(["--scale=cpu", f"--output_dir={tmp_path}"])
     units, _ = build_plan(cfg)

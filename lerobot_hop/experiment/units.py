@@ -275,7 +275,11 @@ def run_units(
                 settle(outcome)
             unresolved = {unit.workdir for unit in pending} | {job.unit.workdir for job in running}
             for unit in list(pending):
-                inputs_to_come = any(n.workdir in unresolved and not n.done.exists() for n in unit.needs)
+                # an input done on earlier inputs is to come too: its rerun clears what it left
+                inputs_to_come = any(
+                    n.workdir in unresolved and not n.finished((fingerprints or {}).get(n.workdir))
+                    for n in unit.needs
+                )
                 fingerprint = (fingerprints or {}).get(unit.workdir)
                 if not inputs_to_come and unit.exclusive and running and not unit.finished(fingerprint):
                     break  # nothing after it starts until it has run
