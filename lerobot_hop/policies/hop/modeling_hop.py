@@ -46,7 +46,7 @@ class DepthEncoder(nn.Module):
     """Area downsampling, four stride-2 conv layers with ELU, a pooling of the last map, linear.
 
     (..., C, H, W) -> (..., d). Convolutions run channels-last (about twice as fast on CPUs).
-    `norm` "group" puts a GroupNorm (8 groups) after each convolution, Diffusion Policy's choice:
+    `norm` "group" puts a GroupNorm (up to 8 groups) after each convolution, Diffusion Policy's choice:
     a depth frame is mostly a constant table, and normalising each map over the image turns the
     object's small change of level into unit-scale features.
     `pooling` "mean" averages the map over the image, which keeps what is seen but not where;
